@@ -1,0 +1,93 @@
+//! The `hubwatch` subcommands. `src/main.rs` only parses the command line and calls [`run`];
+//! everything a subcommand does lives in the library so tests can call it too.
+//!
+//! Each area owns its own file: [`tip`] (model, simulate tip, estimate, eval tip),
+//! [`bolts`] (simulate bolts, calibrate, classify, eval bolts), [`ipc`] (contract, echo, hz,
+//! clean, config) and the process set (`up`, `status`).
+
+use std::io::Write;
+
+use clap::{Parser, Subcommand};
+
+pub mod bolts;
+pub mod ipc;
+pub mod tip;
+
+/// hubwatch: real-time blade tip-deflection and hub-bolt monitoring over iceoryx2.
+#[derive(Debug, Parser)]
+#[command(name = "hubwatch", version, about, long_about = None)]
+pub struct Cli {
+    /// The subcommand to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// All subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print the message contract: services, type names, sizes, alignments, QoS.
+    Contract(ipc::ContractArgs),
+    /// Show or check the configuration.
+    #[command(subcommand)]
+    Config(ipc::ConfigCommand),
+    /// Print typed messages received on a service.
+    Echo(ipc::EchoArgs),
+    /// Measure the rate, gaps and latency of a service from its messages' own stamps.
+    Hz(ipc::HzArgs),
+    /// Remove the shared memory and dead nodes of a prefix.
+    Clean(ipc::CleanArgs),
+    /// The discrete beam model and filter gains, or model calibration.
+    Model(tip::ModelArgs),
+    /// Offline truth simulations written to CSV.
+    #[command(subcommand)]
+    Simulate(SimulateCommand),
+    /// Run a tip-deflection filter over an acceleration CSV.
+    Estimate(tip::EstimateArgs),
+    /// Fit the damping–torque calibration from simulated or measured sweeps.
+    Calibrate(bolts::CalibrateArgs),
+    /// Classify impedance sweeps (CSV) into torque intervals and red/yellow/green.
+    Classify(bolts::ClassifyArgs),
+    /// Accuracy evaluations against truth.
+    #[command(subcommand)]
+    Eval(EvalCommand),
+}
+
+/// `hubwatch simulate …`
+#[derive(Debug, Subcommand)]
+pub enum SimulateCommand {
+    /// Simulate the blade under an excitation: time, force, true deflection, measured acceleration.
+    Tip(tip::SimulateTipArgs),
+    /// Simulate smart-washer impedance sweeps at given torques.
+    Bolts(bolts::SimulateBoltsArgs),
+}
+
+/// `hubwatch eval …`
+#[derive(Debug, Subcommand)]
+pub enum EvalCommand {
+    /// The tip-deflection evaluation matrix.
+    Tip(tip::EvalTipArgs),
+    /// The bolt-classifier campaign.
+    Bolts(bolts::EvalBoltsArgs),
+}
+
+/// Runs one parsed command, writing its report to `out`.
+///
+/// # Errors
+/// Whatever the subcommand reports: bad files, bad configuration, transport failures.
+pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
+    match &cli.command {
+        Command::Contract(a) => a.run(out),
+        Command::Config(c) => c.run(out),
+        Command::Echo(a) => a.run(out),
+        Command::Hz(a) => a.run(out),
+        Command::Clean(a) => a.run(out),
+        Command::Model(a) => a.run(out),
+        Command::Simulate(SimulateCommand::Tip(a)) => a.run(out),
+        Command::Simulate(SimulateCommand::Bolts(a)) => a.run(out),
+        Command::Estimate(a) => a.run(out),
+        Command::Calibrate(a) => a.run(out),
+        Command::Classify(a) => a.run(out),
+        Command::Eval(EvalCommand::Tip(a)) => a.run(out),
+        Command::Eval(EvalCommand::Bolts(a)) => a.run(out),
+    }
+}

@@ -1,0 +1,1 @@
+//! `hubwatch.toml`: schema, embedded default, validation with errors that name the key.

@@ -1,0 +1,1 @@
+//! Message types, service names, one QoS builder per service, and contract printing.

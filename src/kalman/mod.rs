@@ -1,0 +1,2 @@
+//! Kalman filters for blade-tip deflection from one accelerometer with an unknown input force.
+#![forbid(unsafe_code)]

@@ -1,0 +1,1 @@
+//! Monotonic stamps, latency histograms, percentiles, the `ProcessStats` heartbeat.

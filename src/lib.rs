@@ -1,0 +1,34 @@
+//! hubwatch: real-time monitoring of a wind-turbine blade tip and its hub bolts, as a set of
+//! processes that talk through iceoryx2 zero-copy shared memory.
+//!
+//! # Map of the crate
+//!
+//! | module | owns |
+//! |---|---|
+//! | [`contract`] | message types, service names, one QoS builder per service, contract printing |
+//! | [`transport`] | iceoryx2 node with prefix isolation, typed ports, wait modes, cleanup |
+//! | [`latency`] | monotonic stamps, histograms, percentiles, the `ProcessStats` heartbeat |
+//! | [`config`] | `hubwatch.toml` schema, embedded default, validation |
+//! | [`model`] | finite-element beam, 2-DOF model, damping, modal reduction, discretisation |
+//! | [`kalman`] | steady-state, time-varying and input-state Kalman filters, DARE |
+//! | [`impedance`] | PZT admittance, peak and damping estimation |
+//! | [`bolts`] | calibration, torque inversion, red/yellow/green, damage indices |
+//! | [`sim`] | seeded truth simulators: beam excitation and the bolted hub |
+//! | [`supervise`] | the launcher behind `hubwatch up` |
+//! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
+//!
+//! Dependencies point one way: `contract ← transport ← latency ← services`. The science modules
+//! (`model`, `kalman`, `impedance`, `bolts`, `sim`) are pure: no iceoryx2, no I/O, no clocks.
+#![warn(missing_docs)]
+
+pub mod bolts;
+pub mod cli;
+pub mod config;
+pub mod contract;
+pub mod impedance;
+pub mod kalman;
+pub mod latency;
+pub mod model;
+pub mod sim;
+pub mod supervise;
+pub mod transport;

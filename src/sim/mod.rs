@@ -1,0 +1,5 @@
+//! Seeded truth simulators: the blade under chosen excitations ([`tip`]) and the bolted hub ([`bolts`]).
+#![forbid(unsafe_code)]
+
+pub mod bolts;
+pub mod tip;

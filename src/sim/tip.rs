@@ -1,0 +1,1 @@
+//! Truth simulation of the beam: excitation, exact discrete response, noisy accelerometer.

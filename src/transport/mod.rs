@@ -1,0 +1,1 @@
+//! iceoryx2 node with prefix isolation, typed ports, wait modes, cleanup.
