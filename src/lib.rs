@@ -15,6 +15,7 @@
 //! | [`bolts`] | calibration, torque inversion, red/yellow/green, damage indices |
 //! | [`sim`] | seeded truth simulators: beam excitation and the bolted hub |
 //! | [`supervise`] | the launcher behind `hubwatch up` |
+//! | [`plot`] | fonts and paths for the PNG figures |
 //! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
 //!
 //! Dependencies point one way: `contract ← transport ← latency ← services`. The science modules
@@ -29,6 +30,7 @@ pub mod impedance;
 pub mod kalman;
 pub mod latency;
 pub mod model;
+pub mod plot;
 pub mod sim;
 pub mod supervise;
 pub mod transport;
