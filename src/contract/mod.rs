@@ -1,1 +1,16 @@
-//! Message types, service names, one QoS builder per service, and contract printing.
+//! The message contract every hubwatch process shares: payload types ([`messages`]), service
+//! names and QoS ([`service`]), the contract as data ([`spec`], [`layout`]) and its printed forms
+//! ([`print`]). Nothing here opens shared memory; [`crate::transport`] applies these values.
+
+pub mod layout;
+pub mod messages;
+pub mod print;
+pub mod service;
+pub mod spec;
+
+pub use messages::*;
+pub use service::{Overflow, Qos};
+pub use spec::{ServiceSpec, TypeInfo, specs, type_name_of};
+
+/// The iceoryx2 version every process of a set must run.
+pub const ICEORYX2_VERSION: &str = "0.10.0";
