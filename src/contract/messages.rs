@@ -9,7 +9,9 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// One tip-accelerometer reading. Sent by `sensor-sim` (or a hardware publisher) on
 /// `hubwatch/accel/<sensor>`, one sample per message.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.AccelSample.v1")]
 #[repr(C)]
 pub struct AccelSample {
@@ -27,7 +29,9 @@ pub struct AccelSample {
 
 /// The user header of one impedance sweep on `hubwatch/impedance/<bolt>`; the payload is a
 /// slice of [`ImpedancePoint`] with strictly increasing frequency.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.SweepHeader.v1")]
 #[repr(C)]
 pub struct SweepHeader {
@@ -52,7 +56,9 @@ pub struct SweepHeader {
 }
 
 /// One point of an impedance sweep: complex electrical impedance of the PZT washer.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.ImpedancePoint.v1")]
 #[repr(C)]
 pub struct ImpedancePoint {
@@ -65,7 +71,9 @@ pub struct ImpedancePoint {
 }
 
 /// One tip-deflection estimate, published by the estimator on `hubwatch/tip` for every sample.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.TipEstimate.v1")]
 #[repr(C)]
 pub struct TipEstimate {
@@ -96,7 +104,9 @@ pub struct TipEstimate {
 pub const TIP_FLAG_GAP: u32 = 1;
 
 /// One classified sweep, published by the classifier on `hubwatch/bolts`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.BoltStatus.v1")]
 #[repr(C)]
 pub struct BoltStatus {
@@ -129,7 +139,9 @@ pub struct BoltStatus {
 }
 
 /// Ground truth of the tip, published by the simulator only, on `hubwatch/truth/tip`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.TipTruth.v1")]
 #[repr(C)]
 pub struct TipTruth {
@@ -144,7 +156,9 @@ pub struct TipTruth {
 }
 
 /// Ground truth of one bolt, published by the simulator only, on `hubwatch/truth/bolts`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.BoltTruth.v1")]
 #[repr(C)]
 pub struct BoltTruth {
@@ -164,7 +178,9 @@ pub struct BoltTruth {
 pub const PROCESS_NAME_LEN: usize = 32;
 
 /// Heartbeat of one process (~10 Hz) on `hubwatch/stats`: counters and latency percentiles.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(
+    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[type_name("hubwatch.ProcessStats.v1")]
 #[repr(C)]
 pub struct ProcessStats {

@@ -1,0 +1,156 @@
+//! Node creation with prefix isolation, and the transport error type.
+
+use std::time::Duration;
+
+use iceoryx2::config::Config as IoxConfig;
+use iceoryx2::prelude::*;
+
+/// The iceoryx2 service flavour hubwatch uses everywhere: inter-process, shared memory.
+pub type Svc = ipc::Service;
+
+/// A node of this process: the owner of every port it opens.
+pub type IoxNode = Node<Svc>;
+
+/// Why a transport operation failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TransportError {
+    /// The prefix is not a valid iceoryx2 file-name prefix.
+    #[error("invalid prefix `{prefix}`: use 1–32 characters of A–Z, a–z, 0–9 and _")]
+    Prefix {
+        /// The rejected prefix.
+        prefix: String,
+    },
+    /// A service or node name iceoryx2 rejects.
+    #[error("invalid name `{name}`")]
+    Name {
+        /// The rejected name.
+        name: String,
+    },
+    /// The node could not be created.
+    #[error("creating node `{node}` with prefix `{prefix}`: {cause}")]
+    Node {
+        /// Node name.
+        node: String,
+        /// Prefix.
+        prefix: String,
+        /// iceoryx2's reason.
+        cause: String,
+    },
+    /// The service exists with another payload type: the two sides were built from different
+    /// contracts (or a hardware publisher's struct does not match).
+    #[error(
+        "service {service}: type mismatch: this process uses {ours} ({ours_size} bytes), \
+         the running service carries {theirs} ({theirs_size} bytes)"
+    )]
+    IncompatibleType {
+        /// Service name.
+        service: String,
+        /// Our payload type name.
+        ours: String,
+        /// Our payload size, bytes.
+        ours_size: usize,
+        /// The existing service's payload type name.
+        theirs: String,
+        /// The existing service's payload size, bytes.
+        theirs_size: usize,
+    },
+    /// The service exists with a different QoS.
+    #[error("service {service}: QoS does not match the running service: {cause}")]
+    IncompatibleQos {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        cause: String,
+    },
+    /// Opening or creating a service failed for another reason.
+    #[error("service {service}: {cause}")]
+    Service {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        cause: String,
+    },
+    /// Creating a port (publisher, subscriber, notifier, listener, waitset) failed.
+    #[error("service {service}: creating {port}: {cause}")]
+    Port {
+        /// Service name.
+        service: String,
+        /// Which port.
+        port: &'static str,
+        /// iceoryx2's reason.
+        cause: String,
+    },
+    /// Loaning a sample failed (publisher out of chunks, or a slice larger than allowed).
+    #[error("loaning a sample: {0:?}")]
+    Loan(iceoryx2::port::LoanError),
+    /// Sending a sample failed.
+    #[error("sending a sample: {0:?}")]
+    Send(iceoryx2::port::SendError),
+    /// Receiving a sample failed.
+    #[error("receiving a sample: {0:?}")]
+    Receive(iceoryx2::port::ReceiveError),
+    /// Waking a blocked subscriber failed.
+    #[error("notifying listeners: {0:?}")]
+    Notify(iceoryx2::port::notifier::NotifierNotifyError),
+    /// The wait loop failed.
+    #[error("waiting: {0}")]
+    Wait(String),
+}
+
+/// An iceoryx2 configuration that starts from the built-in defaults (never a stray
+/// `config/iceoryx2.toml` in the working directory) with `prefix` as `global.prefix`.
+///
+/// # Errors
+/// [`TransportError::Prefix`] when the prefix is empty, too long or has other characters.
+pub fn iox_config(prefix: &str) -> Result<IoxConfig, TransportError> {
+    let bad = || TransportError::Prefix {
+        prefix: prefix.to_string(),
+    };
+    if prefix.is_empty()
+        || prefix.len() > 32
+        || !prefix
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_')
+    {
+        return Err(bad());
+    }
+    let mut cfg = IoxConfig::default();
+    cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|_| bad())?;
+    Ok(cfg)
+}
+
+/// Creates this process's node under `prefix`, named `name`, and installs iceoryx2's
+/// SIGINT/SIGTERM handler at once (so a termination request is never fatal, even before the
+/// first wait).
+///
+/// # Errors
+/// An invalid prefix or name, or a node iceoryx2 cannot create.
+pub fn create_node(prefix: &str, name: &str) -> Result<IoxNode, TransportError> {
+    let cfg = iox_config(prefix)?;
+    let node_name = NodeName::new(name).map_err(|_| TransportError::Name {
+        name: name.to_string(),
+    })?;
+    let node = NodeBuilder::new()
+        .name(&node_name)
+        .config(&cfg)
+        .create::<Svc>()
+        .map_err(|e| TransportError::Node {
+            node: name.to_string(),
+            prefix: prefix.to_string(),
+            cause: format!("{e:?}"),
+        })?;
+    // The signal handler is installed lazily by the first termination check; do it now.
+    // A termination request that arrives this early is seen again by the caller's loop
+    // through `stop_requested`.
+    if node.wait(Duration::ZERO).is_err() {
+        super::signal::note_termination();
+    }
+    Ok(node)
+}
+
+pub(crate) fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(name).map_err(|_| TransportError::Name {
+        name: name.to_string(),
+    })
+}
