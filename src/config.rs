@@ -50,6 +50,14 @@ pub enum ConfigError {
         /// Unit of the range.
         unit: &'static str,
     },
+    /// A problem found while validating a file: says which file.
+    #[error("{origin}: {inner}")]
+    In {
+        /// The file.
+        origin: String,
+        /// The problem.
+        inner: Box<ConfigError>,
+    },
     /// A value that is wrong for another reason.
     #[error("{key}: {why}")]
     Invalid {
@@ -281,7 +289,10 @@ impl Config {
         for (name, p) in Self::embedded()?.process {
             cfg.process.entry(name).or_insert(p);
         }
-        cfg.validate()?;
+        cfg.validate().map_err(|e| ConfigError::In {
+            origin: origin.to_string(),
+            inner: Box::new(e),
+        })?;
         Ok(cfg)
     }
 
@@ -527,12 +538,12 @@ mod tests {
         let e = err("[stream]\naccel_rate_hz = 60000.0\n");
         assert_eq!(
             e,
-            "stream.accel_rate_hz = 60000 is out of range: allowed 1 ..= 50000 Hz"
+            "test.toml: stream.accel_rate_hz = 60000 is out of range: allowed 1 ..= 50000 Hz"
         );
         let e = err("[stream]\nbuffer_s = nan\n");
-        assert!(e.starts_with("stream.buffer_s = NaN"), "{e}");
+        assert!(e.starts_with("test.toml: stream.buffer_s = NaN"), "{e}");
         let e = err("[global]\nprefix = \"a/b\"\n");
-        assert!(e.starts_with("global.prefix"), "{e}");
+        assert!(e.starts_with("test.toml: global.prefix"), "{e}");
     }
 
     #[test]

@@ -10,7 +10,15 @@ use iceoryx2::prelude::ZeroCopySend;
 /// One tip-accelerometer reading. Sent by `sensor-sim` (or a hardware publisher) on
 /// `hubwatch/accel/<sensor>`, one sample per message.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.AccelSample.v1")]
 #[repr(C)]
@@ -30,7 +38,15 @@ pub struct AccelSample {
 /// The user header of one impedance sweep on `hubwatch/impedance/<bolt>`; the payload is a
 /// slice of [`ImpedancePoint`] with strictly increasing frequency.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.SweepHeader.v1")]
 #[repr(C)]
@@ -57,7 +73,15 @@ pub struct SweepHeader {
 
 /// One point of an impedance sweep: complex electrical impedance of the PZT washer.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.ImpedancePoint.v1")]
 #[repr(C)]
@@ -72,7 +96,15 @@ pub struct ImpedancePoint {
 
 /// One tip-deflection estimate, published by the estimator on `hubwatch/tip` for every sample.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.TipEstimate.v1")]
 #[repr(C)]
@@ -105,7 +137,15 @@ pub const TIP_FLAG_GAP: u32 = 1;
 
 /// One classified sweep, published by the classifier on `hubwatch/bolts`.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.BoltStatus.v1")]
 #[repr(C)]
@@ -140,7 +180,15 @@ pub struct BoltStatus {
 
 /// Ground truth of the tip, published by the simulator only, on `hubwatch/truth/tip`.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.TipTruth.v1")]
 #[repr(C)]
@@ -157,7 +205,15 @@ pub struct TipTruth {
 
 /// Ground truth of one bolt, published by the simulator only, on `hubwatch/truth/bolts`.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.BoltTruth.v1")]
 #[repr(C)]
@@ -179,7 +235,15 @@ pub const PROCESS_NAME_LEN: usize = 32;
 
 /// Heartbeat of one process (~10 Hz) on `hubwatch/stats`: counters and latency percentiles.
 #[derive(
-    Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+    Debug,
+    Default,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+    serde::Serialize,
 )]
 #[type_name("hubwatch.ProcessStats.v1")]
 #[repr(C)]

@@ -2,12 +2,14 @@
 //! names and QoS ([`service`]), the contract as data ([`spec`], [`layout`]) and its printed forms
 //! ([`print`]). Nothing here opens shared memory; [`crate::transport`] applies these values.
 
+pub mod kind;
 pub mod layout;
 pub mod messages;
 pub mod print;
 pub mod service;
 pub mod spec;
 
+pub use kind::{ServiceKind, Stamped};
 pub use messages::*;
 pub use service::{Overflow, Qos};
 pub use spec::{ServiceSpec, TypeInfo, specs, type_name_of};

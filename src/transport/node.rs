@@ -37,6 +37,12 @@ pub enum TransportError {
         /// iceoryx2's reason.
         cause: String,
     },
+    /// Nobody has created the service (yet).
+    #[error("service {service} does not exist (is the process set running with this prefix?)")]
+    NotFound {
+        /// Service name.
+        service: String,
+    },
     /// The service exists with another payload type: the two sides were built from different
     /// contracts (or a hardware publisher's struct does not match).
     #[error(

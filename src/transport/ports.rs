@@ -8,6 +8,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher as IoxPublisher;
 use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError as OpenError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError as OocError;
@@ -118,6 +119,41 @@ fn open_slice<
         .map_err(|e| map_open_error(node, name, TypeInfo::of::<T>(), e))
 }
 
+fn attach_fixed<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &IoxNode,
+    name: &str,
+) -> Result<PortFactoryPs<T, ()>, TransportError> {
+    let sn = service_name(name)?;
+    node.service_builder(&sn)
+        .publish_subscribe::<T>()
+        .open()
+        .map_err(|e| map_attach_error(node, name, TypeInfo::of::<T>(), e))
+}
+
+fn attach_slice<
+    T: Debug + ZeroCopySend + Copy + 'static,
+    H: Debug + ZeroCopySend + Copy + 'static,
+>(
+    node: &IoxNode,
+    name: &str,
+) -> Result<PortFactoryPs<[T], H>, TransportError> {
+    let sn = service_name(name)?;
+    node.service_builder(&sn)
+        .publish_subscribe::<[T]>()
+        .user_header::<H>()
+        .open()
+        .map_err(|e| map_attach_error(node, name, TypeInfo::of::<T>(), e))
+}
+
+fn map_attach_error(node: &IoxNode, name: &str, ours: TypeInfo, e: OpenError) -> TransportError {
+    match e {
+        OpenError::DoesNotExist => TransportError::NotFound {
+            service: name.to_string(),
+        },
+        other => map_open_error(node, name, ours, OocError::PublishSubscribeOpenError(other)),
+    }
+}
+
 fn event_ports(
     node: &IoxNode,
     name: &str,
@@ -172,6 +208,17 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
         })
     }
 
+    /// Subscribers connected to the service now.
+    pub fn subscriber_count(&self) -> usize {
+        self._service.dynamic_config().number_of_subscribers()
+    }
+
+    /// Connects to subscribers that appeared since the last send (sends do this too), so the
+    /// next sample reaches them.
+    pub fn connect(&self) {
+        let _ = self.port.update_connections();
+    }
+
     /// Loans a chunk, writes `value` in place and sends it; returns how many subscribers it
     /// reached. No allocation.
     ///
@@ -211,6 +258,37 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
         let port = service
             .subscriber_builder()
             .buffer_size(qos.subscriber_buffer)
+            .create()
+            .map_err(|e| port_err(name, "subscriber", e))?;
+        let listener = if blocking {
+            Some(
+                event_ports(node, name)?
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| port_err(name, "listener", e))?,
+            )
+        } else {
+            None
+        };
+        Ok(Subscriber {
+            port,
+            listener,
+            _service: service,
+        })
+    }
+
+    /// Attaches to the existing service `name` as a tool would (`echo`, `hz`, `status`): asks
+    /// for no QoS, so it works whatever rate the running set was sized for, and takes the
+    /// service's largest subscriber buffer.
+    ///
+    /// # Errors
+    /// [`TransportError::NotFound`] while nobody has created the service; a type mismatch.
+    pub fn attach(node: &IoxNode, name: &str, blocking: bool) -> Result<Self, TransportError> {
+        let service = attach_fixed::<T>(node, name)?;
+        let buffer = service.static_config().subscriber_max_buffer_size();
+        let port = service
+            .subscriber_builder()
+            .buffer_size(buffer)
             .create()
             .map_err(|e| port_err(name, "subscriber", e))?;
         let listener = if blocking {
@@ -291,6 +369,16 @@ where
         })
     }
 
+    /// Subscribers connected to the service now.
+    pub fn subscriber_count(&self) -> usize {
+        self._service.dynamic_config().number_of_subscribers()
+    }
+
+    /// Connects to subscribers that appeared since the last send.
+    pub fn connect(&self) {
+        let _ = self.port.update_connections();
+    }
+
     /// Sends `header` with `len` elements written in place by `element(i)`.
     ///
     /// # Errors
@@ -349,6 +437,35 @@ where
         let port = service
             .subscriber_builder()
             .buffer_size(qos.subscriber_buffer)
+            .create()
+            .map_err(|e| port_err(name, "subscriber", e))?;
+        let listener = if blocking {
+            Some(
+                event_ports(node, name)?
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| port_err(name, "listener", e))?,
+            )
+        } else {
+            None
+        };
+        Ok(SliceSubscriber {
+            port,
+            listener,
+            _service: service,
+        })
+    }
+
+    /// Attaches to the existing service `name` as a tool would (see [`Subscriber::attach`]).
+    ///
+    /// # Errors
+    /// [`TransportError::NotFound`] while nobody has created the service; a type mismatch.
+    pub fn attach(node: &IoxNode, name: &str, blocking: bool) -> Result<Self, TransportError> {
+        let service = attach_slice::<T, H>(node, name)?;
+        let buffer = service.static_config().subscriber_max_buffer_size();
+        let port = service
+            .subscriber_builder()
+            .buffer_size(buffer)
             .create()
             .map_err(|e| port_err(name, "subscriber", e))?;
         let listener = if blocking {

@@ -1,0 +1,101 @@
+//! Which message type a service name carries, and the stamps every message has, so tools
+//! (`echo`, `hz`, `check-source`) can work on any service by name.
+
+use super::messages::*;
+use super::service;
+
+/// The kinds of service in the contract.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ServiceKind {
+    /// `hubwatch/accel/<sensor>`
+    Accel,
+    /// `hubwatch/impedance/<bolt>`
+    Impedance,
+    /// `hubwatch/tip`
+    Tip,
+    /// `hubwatch/bolts`
+    Bolts,
+    /// `hubwatch/truth/tip`
+    TruthTip,
+    /// `hubwatch/truth/bolts`
+    TruthBolts,
+    /// `hubwatch/stats`
+    Stats,
+}
+
+impl ServiceKind {
+    /// The kind of a service name, or `None` for a name outside the contract.
+    pub fn from_name(name: &str) -> Option<ServiceKind> {
+        let id_ok = |rest: &str| !rest.is_empty() && rest.parse::<u32>().is_ok();
+        if let Some(rest) = name.strip_prefix(service::ACCEL_PREFIX) {
+            return id_ok(rest).then_some(ServiceKind::Accel);
+        }
+        if let Some(rest) = name.strip_prefix(service::IMPEDANCE_PREFIX) {
+            return id_ok(rest).then_some(ServiceKind::Impedance);
+        }
+        match name {
+            service::TIP => Some(ServiceKind::Tip),
+            service::BOLTS => Some(ServiceKind::Bolts),
+            service::TRUTH_TIP => Some(ServiceKind::TruthTip),
+            service::TRUTH_BOLTS => Some(ServiceKind::TruthBolts),
+            service::STATS => Some(ServiceKind::Stats),
+            _ => None,
+        }
+    }
+}
+
+/// A message with a sequence number and an acquisition stamp.
+pub trait Stamped {
+    /// The sequence number (per publisher, +1 per message).
+    fn seq(&self) -> u64;
+    /// The acquisition (or sending, for stats) time, CLOCK_MONOTONIC ns.
+    fn t_acq_ns(&self) -> u64;
+    /// Which publisher's `seq` this is (bolt id, pid), for services several sources share.
+    fn source_key(&self) -> u64 {
+        0
+    }
+}
+
+macro_rules! stamped {
+    ($($t:ty => $s:ident, $time:ident, |$m:ident| $key:expr);* $(;)?) => {
+        $(impl Stamped for $t {
+            fn seq(&self) -> u64 { self.$s }
+            fn t_acq_ns(&self) -> u64 { self.$time }
+            fn source_key(&self) -> u64 { let $m = self; $key }
+        })*
+    };
+}
+
+stamped! {
+    AccelSample => seq, t_acq_ns, |m| u64::from(m.sensor_id);
+    SweepHeader => seq, t_acq_ns, |m| u64::from(m.bolt_id);
+    TipEstimate => seq, t_acq_ns, |_m| 0;
+    BoltStatus => seq, t_acq_ns, |m| u64::from(m.bolt_id);
+    TipTruth => seq, t_acq_ns, |_m| 0;
+    BoltTruth => seq, t_acq_ns, |m| u64::from(m.bolt_id);
+    ProcessStats => seq, t_ns, |m| u64::from(m.pid);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_map_to_kinds() {
+        assert_eq!(
+            ServiceKind::from_name("hubwatch/accel/0"),
+            Some(ServiceKind::Accel)
+        );
+        assert_eq!(
+            ServiceKind::from_name("hubwatch/impedance/29"),
+            Some(ServiceKind::Impedance)
+        );
+        assert_eq!(
+            ServiceKind::from_name("hubwatch/stats"),
+            Some(ServiceKind::Stats)
+        );
+        assert_eq!(ServiceKind::from_name("hubwatch/accel/"), None);
+        assert_eq!(ServiceKind::from_name("hubwatch/accel/x"), None);
+        assert_eq!(ServiceKind::from_name("hubwatch/nothing"), None);
+    }
+}
