@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bolts;
 pub mod ipc;
+pub mod publish;
 pub mod tip;
 
 /// hubwatch: real-time blade tip-deflection and hub-bolt monitoring over iceoryx2.
@@ -34,6 +35,9 @@ pub enum Command {
     Echo(ipc::EchoArgs),
     /// Measure the rate, gaps and latency of a service from its messages' own stamps.
     Hz(ipc::HzArgs),
+    /// Publish synthetic (or deliberately faulty) messages on a service.
+    #[command(subcommand, name = "pub")]
+    Pub(publish::PubCommand),
     /// Remove the shared memory and dead nodes of a prefix.
     Clean(ipc::CleanArgs),
     /// The discrete beam model and filter gains, or model calibration.
@@ -81,6 +85,7 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Echo(a) => a.run(out),
         Command::Hz(a) => a.run(out),
         Command::Clean(a) => a.run(out),
+        Command::Pub(c) => c.run(out),
         Command::Model(a) => a.run(out),
         Command::Simulate(SimulateCommand::Tip(a)) => a.run(out),
         Command::Simulate(SimulateCommand::Bolts(a)) => a.run(out),

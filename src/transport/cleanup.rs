@@ -55,6 +55,28 @@ pub fn clean_prefix(prefix: &str) -> Result<CleanReport, TransportError> {
     Ok(report)
 }
 
+/// Counts the nodes of `prefix`: (alive, dead). Inaccessible or undefined nodes count as alive,
+/// since they cannot be proven dead.
+///
+/// # Errors
+/// An invalid prefix, or iceoryx2 failing to list nodes.
+pub fn node_counts(prefix: &str) -> Result<(usize, usize), TransportError> {
+    let cfg = iox_config(prefix)?;
+    let (mut alive, mut dead) = (0, 0);
+    Node::<Svc>::list(&cfg, |state| {
+        match state {
+            NodeState::Dead(_) => dead += 1,
+            _ => alive += 1,
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| TransportError::Service {
+        service: "<node list>".into(),
+        cause: format!("{e:?}"),
+    })?;
+    Ok((alive, dead))
+}
+
 /// Files of `prefix` left in `/dev/shm` and under `root` (recursively), without removing them.
 pub fn leftover_files(prefix: &str, root: &str) -> Vec<String> {
     let mut out = Vec::new();

@@ -47,17 +47,31 @@ impl Drop for TestPrefix {
 pub struct ChildGuard {
     pub child: Option<Child>,
     pub name: String,
+    readers: Vec<std::thread::JoinHandle<String>>,
+}
+
+/// Reads a pipe to its end on a thread, so a chatty child never blocks on a full pipe.
+fn drain<R: Read + Send + 'static>(r: Option<R>) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut s = String::new();
+        if let Some(mut r) = r {
+            let _ = r.read_to_string(&mut s);
+        }
+        s
+    })
 }
 
 impl ChildGuard {
     pub fn spawn(name: &str, cmd: &mut Command) -> Self {
-        let child = cmd
+        let mut child = cmd
             .stdin(Stdio::null())
             .spawn()
             .unwrap_or_else(|e| panic!("starting {name}: {e}"));
+        let readers = vec![drain(child.stdout.take()), drain(child.stderr.take())];
         ChildGuard {
             child: Some(child),
             name: name.to_string(),
+            readers,
         }
     }
 
@@ -94,17 +108,12 @@ impl ChildGuard {
             self.signal(libc::SIGKILL);
             let _ = self.wait_timeout(Duration::from_secs(5));
         }
-        let mut out = String::new();
-        let mut err = String::new();
-        if let Some(c) = self.child.as_mut() {
-            if let Some(mut o) = c.stdout.take() {
-                let _ = o.read_to_string(&mut out);
-            }
-            if let Some(mut e) = c.stderr.take() {
-                let _ = e.read_to_string(&mut err);
-            }
-        }
         self.child = None;
+        let mut texts = std::mem::take(&mut self.readers)
+            .into_iter()
+            .map(|h| h.join().unwrap_or_default());
+        let out = texts.next().unwrap_or_default();
+        let err = texts.next().unwrap_or_default();
         (status, out, err)
     }
 }
