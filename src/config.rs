@@ -222,6 +222,10 @@ pub struct ProcessConfig {
     /// Services whose existence (with a heartbeat on `hubwatch/stats`) marks this process ready.
     #[serde(default)]
     pub provides: Vec<String>,
+    /// Whether the process publishes `hubwatch/stats` heartbeats (hubwatch's own services do;
+    /// a hardware publisher usually does not, and is then ready once its services exist).
+    #[serde(default = "yes")]
+    pub heartbeat: bool,
     /// How the process waits for input (passed as `HUBWATCH_WAIT`).
     #[serde(default = "block")]
     pub wait: WaitMode,

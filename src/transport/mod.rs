@@ -11,7 +11,7 @@ pub mod signal;
 pub mod wait;
 
 pub use node::{IoxNode, TransportError, create_node, iox_config};
-pub use ports::{Publisher, SlicePublisher, SliceSubscriber, Subscriber};
+pub use ports::{Publisher, SlicePublisher, SliceSubscriber, Subscriber, service_exists};
 pub use run::{Activity, Inputs, run_loop};
 pub use signal::{stop_latched, stop_requested};
 pub use wait::WaitMode;

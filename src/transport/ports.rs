@@ -504,3 +504,16 @@ where
         self.listener.as_ref()
     }
 }
+
+/// Whether a publish–subscribe service `name` exists under the node's prefix.
+pub fn service_exists(node: &IoxNode, name: &str) -> bool {
+    let Ok(sn) = service_name(name) else {
+        return false;
+    };
+    <Svc as iceoryx2::service::Service>::does_exist(
+        &sn,
+        node.config(),
+        MessagingPattern::PublishSubscribe,
+    )
+    .unwrap_or(false)
+}

@@ -1,0 +1,287 @@
+//! What the launcher watches: every heartbeat on `hubwatch/stats`, every tip estimate (its
+//! acquisition→estimate latency from the message's own stamps, and its error against the
+//! simulator's truth), and every bolt status (with the true torque when the simulator runs).
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::contract::*;
+use crate::latency::{LatencyHistogram, Percentiles};
+use crate::transport::{IoxNode, Subscriber, TransportError};
+
+/// The latest heartbeat of one process, with rates from the two latest heartbeats.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ProcView {
+    /// Latest heartbeat.
+    pub last: ProcessStats,
+    /// Messages received per second, from the last two heartbeats.
+    pub rx_hz: f64,
+    /// Messages published per second, from the last two heartbeats.
+    pub tx_hz: f64,
+    /// The first heartbeat seen (for run-average rates).
+    pub first: ProcessStats,
+    /// Heartbeats seen.
+    pub beats: u64,
+}
+
+/// The live view of one bolt.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct BoltView {
+    /// Latest status message.
+    #[serde(skip)]
+    pub last: BoltStatus,
+    /// Statuses in order of change, e.g. `["green", "yellow", "red", "green"]`.
+    pub transitions: Vec<&'static str>,
+    /// Latest true torque from the simulator, ft·lbf.
+    pub true_torque_ftlb: Option<f64>,
+    /// Status messages received.
+    pub readings: u64,
+}
+
+/// Running error of the tip estimate against truth (raw deflection, matched by `seq`).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct TipAccuracy {
+    /// Estimates matched with a truth sample.
+    pub matched: u64,
+    /// rms(estimate − truth) / rms(truth), % (raw deflection, no band filter).
+    pub nrmse_pct: f64,
+    /// (max|estimate| − max|truth|) / max|truth|, %.
+    pub peak_error_pct: f64,
+    #[serde(skip)]
+    sum_e2: f64,
+    #[serde(skip)]
+    sum_t2: f64,
+    #[serde(skip)]
+    peak_est: f64,
+    #[serde(skip)]
+    peak_true: f64,
+}
+
+impl TipAccuracy {
+    fn add(&mut self, est: f64, truth: f64) {
+        self.matched += 1;
+        self.sum_e2 += (est - truth).powi(2);
+        self.sum_t2 += truth * truth;
+        self.peak_est = self.peak_est.max(est.abs());
+        self.peak_true = self.peak_true.max(truth.abs());
+        if self.sum_t2 > 0.0 {
+            self.nrmse_pct = 100.0 * (self.sum_e2 / self.sum_t2).sqrt();
+        }
+        if self.peak_true > 0.0 {
+            self.peak_error_pct = 100.0 * (self.peak_est - self.peak_true) / self.peak_true;
+        }
+    }
+}
+
+/// Truth samples kept for matching, a power of two (≥ 1 s at 50 kHz would be 65 536; estimates
+/// arrive within milliseconds of their truth, so 16 384 is ample).
+const TRUTH_RING: usize = 16_384;
+
+fn recv<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static>(
+    s: &Option<Subscriber<T>>,
+) -> Result<Option<T>, TransportError> {
+    match s {
+        Some(s) => s.receive(),
+        None => Ok(None),
+    }
+}
+
+/// Subscribers and the live state built from them.
+pub struct Monitor {
+    stats: Option<Subscriber<ProcessStats>>,
+    tip: Option<Subscriber<TipEstimate>>,
+    truth_tip: Option<Subscriber<TipTruth>>,
+    bolts: Option<Subscriber<BoltStatus>>,
+    truth_bolts: Option<Subscriber<BoltTruth>>,
+    truth_ring: Vec<TipTruth>,
+    /// Latest heartbeat per process name.
+    pub procs: BTreeMap<String, ProcView>,
+    /// Acquisition → estimate latency of every estimate seen (`t_est_ns − t_acq_ns`).
+    pub tip_latency: LatencyHistogram,
+    /// Sweep acquisition → status latency.
+    pub bolt_latency: LatencyHistogram,
+    /// Tip accuracy since start.
+    pub tip_accuracy: TipAccuracy,
+    /// Estimates received.
+    pub tip_estimates: u64,
+    /// Last estimate received.
+    pub last_tip: Option<TipEstimate>,
+    /// Per bolt.
+    pub bolts_view: BTreeMap<u32, BoltView>,
+}
+
+impl Monitor {
+    /// Opens the subscriptions with the set's QoS.
+    ///
+    /// # Errors
+    /// Transport failures, e.g. a running service of another type.
+    pub fn open(node: &IoxNode, cfg: &Config) -> Result<Monitor, TransportError> {
+        let (rate, buf) = (cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
+        Ok(Monitor {
+            stats: Some(Subscriber::open(
+                node,
+                service::STATS,
+                &Qos::stats(),
+                false,
+            )?),
+            tip: Some(Subscriber::open(
+                node,
+                service::TIP,
+                &Qos::tip(rate, buf),
+                false,
+            )?),
+            truth_tip: Some(Subscriber::open(
+                node,
+                service::TRUTH_TIP,
+                &Qos::tip(rate, buf),
+                false,
+            )?),
+            bolts: Some(Subscriber::open(
+                node,
+                service::BOLTS,
+                &Qos::latest(),
+                false,
+            )?),
+            truth_bolts: Some(Subscriber::open(
+                node,
+                service::TRUTH_BOLTS,
+                &Qos::latest(),
+                false,
+            )?),
+            ..Self::empty()
+        })
+    }
+
+    fn empty() -> Monitor {
+        Monitor {
+            stats: None,
+            tip: None,
+            truth_tip: None,
+            bolts: None,
+            truth_bolts: None,
+            truth_ring: vec![
+                TipTruth {
+                    seq: u64::MAX,
+                    ..Default::default()
+                };
+                TRUTH_RING
+            ],
+            procs: BTreeMap::new(),
+            tip_latency: LatencyHistogram::new(),
+            bolt_latency: LatencyHistogram::new(),
+            tip_accuracy: TipAccuracy::default(),
+            tip_estimates: 0,
+            last_tip: None,
+            bolts_view: BTreeMap::new(),
+        }
+    }
+
+    /// Attaches to a running set as a tool (`hubwatch status`): asks for no QoS and skips
+    /// services that do not exist.
+    ///
+    /// # Errors
+    /// [`TransportError::NotFound`] when not even `hubwatch/stats` exists; type mismatches.
+    pub fn attach(node: &IoxNode) -> Result<Monitor, TransportError> {
+        fn opt<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static>(
+            node: &IoxNode,
+            name: &str,
+        ) -> Result<Option<Subscriber<T>>, TransportError> {
+            match Subscriber::attach(node, name, false) {
+                Ok(s) => Ok(Some(s)),
+                Err(TransportError::NotFound { .. }) => Ok(None),
+                Err(e) => Err(e),
+            }
+        }
+        Ok(Monitor {
+            stats: Some(Subscriber::attach(node, service::STATS, false)?),
+            tip: opt(node, service::TIP)?,
+            truth_tip: opt(node, service::TRUTH_TIP)?,
+            bolts: opt(node, service::BOLTS)?,
+            truth_bolts: opt(node, service::TRUTH_BOLTS)?,
+            ..Self::empty()
+        })
+    }
+
+    /// Drains every subscription.
+    ///
+    /// # Errors
+    /// Transport receive failures.
+    pub fn poll(&mut self) -> Result<(), TransportError> {
+        while let Some(s) = recv(&self.stats)? {
+            let name = s.name_str().into_owned();
+            let v = self.procs.entry(name).or_default();
+            if v.beats > 0 && s.pid == v.last.pid && s.t_ns > v.last.t_ns {
+                let dt = (s.t_ns - v.last.t_ns) as f64 * 1e-9;
+                v.rx_hz = s.received.saturating_sub(v.last.received) as f64 / dt;
+                v.tx_hz = s.published.saturating_sub(v.last.published) as f64 / dt;
+            }
+            if v.beats == 0 || s.pid != v.first.pid {
+                v.first = s;
+            }
+            v.last = s;
+            v.beats += 1;
+        }
+        while let Some(t) = recv(&self.truth_tip)? {
+            self.truth_ring[(t.seq as usize) & (TRUTH_RING - 1)] = t;
+        }
+        while let Some(e) = recv(&self.tip)? {
+            self.tip_estimates += 1;
+            self.tip_latency
+                .record(e.t_est_ns.saturating_sub(e.t_acq_ns));
+            let t = self.truth_ring[(e.source_seq as usize) & (TRUTH_RING - 1)];
+            if t.seq == e.source_seq && e.deflection_m.is_finite() {
+                self.tip_accuracy.add(e.deflection_m, t.deflection_m);
+            }
+            self.last_tip = Some(e);
+        }
+        while let Some(t) = recv(&self.truth_bolts)? {
+            self.bolts_view
+                .entry(t.bolt_id)
+                .or_default()
+                .true_torque_ftlb = Some(t.torque_ftlb);
+        }
+        while let Some(b) = recv(&self.bolts)? {
+            self.bolt_latency
+                .record(b.t_est_ns.saturating_sub(b.t_acq_ns));
+            let v = self.bolts_view.entry(b.bolt_id).or_default();
+            let name = bolt_status::name(b.status);
+            if v.transitions.last() != Some(&name) {
+                v.transitions.push(name);
+            }
+            v.last = b;
+            v.readings += 1;
+        }
+        Ok(())
+    }
+
+    /// Whether a heartbeat from process `name` arrived since `since_ns`.
+    pub fn heartbeat_since(&self, name: &str, since_ns: u64) -> bool {
+        self.procs
+            .get(name)
+            .is_some_and(|v| v.last.t_ns >= since_ns)
+    }
+
+    /// Percentiles of the tip latency since start.
+    pub fn tip_latency(&self) -> Percentiles {
+        self.tip_latency.percentiles()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tip_accuracy_matches_closed_form() {
+        let mut a = TipAccuracy::default();
+        // estimate = 1.02 × truth: NRMSE 2 %, peak error +2 %.
+        for k in 0..1000 {
+            let t = (k as f64 * 0.01).sin();
+            a.add(1.02 * t, t);
+        }
+        assert!((a.nrmse_pct - 2.0).abs() < 1e-9);
+        assert!((a.peak_error_pct - 2.0).abs() < 1e-9);
+    }
+}

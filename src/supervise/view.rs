@@ -1,0 +1,290 @@
+//! What a person sees: the live status block (redrawn in place on a terminal, appended as plain
+//! lines in a log) and the final summary, as text and as JSON.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use super::child::{State, Supervised, describe_exit};
+use super::monitor::{BoltView, Monitor, TipAccuracy};
+use crate::contract::{STATS_FLAG_STALE, bolt_status};
+use crate::latency::Percentiles;
+use crate::latency::hist::fmt_ns;
+
+/// One process in the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcSummary {
+    /// Name in the configuration.
+    pub name: String,
+    /// Final state.
+    pub state: &'static str,
+    /// Restarts by the launcher.
+    pub restarts: u64,
+    /// Messages received (from its last heartbeat).
+    pub received: u64,
+    /// Messages published.
+    pub published: u64,
+    /// Messages lost (seq gaps it saw).
+    pub dropped: u64,
+    /// Messages it rejected as invalid.
+    pub invalid: u64,
+    /// Average received rate over the heartbeats seen, Hz.
+    pub rx_rate_hz: f64,
+    /// Average published rate over the heartbeats seen, Hz.
+    pub tx_rate_hz: f64,
+    /// How its last run ended, if it did.
+    pub last_exit: Option<String>,
+}
+
+/// One bolt in the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct BoltSummary {
+    /// Bolt id.
+    pub bolt_id: u32,
+    /// Latest status.
+    pub status: &'static str,
+    /// Latest torque estimate and interval, ft·lbf.
+    pub torque_ftlb: f64,
+    /// Lower end of the interval, ft·lbf.
+    pub torque_lo_ftlb: f64,
+    /// Upper end of the interval, ft·lbf.
+    pub torque_hi_ftlb: f64,
+    /// Latest damping ratio (fraction).
+    pub damping_ratio: f64,
+    /// Latest true torque, when the simulator publishes truth.
+    pub true_torque_ftlb: Option<f64>,
+    /// Statuses in order of change.
+    pub transitions: Vec<&'static str>,
+    /// Readings received.
+    pub readings: u64,
+}
+
+/// The final summary of `hubwatch up`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Run time, s.
+    pub duration_s: f64,
+    /// Why the set stopped.
+    pub stopped_because: String,
+    /// The processes.
+    pub processes: Vec<ProcSummary>,
+    /// Tip estimates received by the launcher.
+    pub tip_estimates: u64,
+    /// Acquisition → estimate latency of those estimates, from their stamps.
+    pub tip_latency: Percentiles,
+    /// Live accuracy against the simulator's truth (raw deflection).
+    pub tip_accuracy: TipAccuracy,
+    /// Sweep acquisition → bolt status latency.
+    pub bolt_latency: Percentiles,
+    /// The bolts.
+    pub bolts: Vec<BoltSummary>,
+}
+
+fn rate(v: &super::monitor::ProcView) -> (f64, f64) {
+    let (a, b) = (v.first, v.last);
+    if b.t_ns <= a.t_ns {
+        return (0.0, 0.0);
+    }
+    let dt = (b.t_ns - a.t_ns) as f64 * 1e-9;
+    (
+        b.received.saturating_sub(a.received) as f64 / dt,
+        b.published.saturating_sub(a.published) as f64 / dt,
+    )
+}
+
+/// Builds the summary.
+pub fn summary(procs: &[Supervised], mon: &Monitor, duration_s: f64, why: &str) -> Summary {
+    let processes = procs
+        .iter()
+        .map(|p| {
+            let v = mon.procs.get(&p.name).copied().unwrap_or_default();
+            let (rx, tx) = rate(&v);
+            ProcSummary {
+                name: p.name.clone(),
+                state: p.state.as_str(),
+                restarts: p.restarts,
+                received: v.last.received,
+                published: v.last.published,
+                dropped: v.last.dropped,
+                invalid: v.last.invalid,
+                rx_rate_hz: rx,
+                tx_rate_hz: tx,
+                last_exit: p.last_exit.as_ref().map(describe_exit),
+            }
+        })
+        .collect();
+    let bolts = mon
+        .bolts_view
+        .iter()
+        .map(|(id, b): (&u32, &BoltView)| BoltSummary {
+            bolt_id: *id,
+            status: bolt_status::name(b.last.status),
+            torque_ftlb: b.last.torque_ftlb,
+            torque_lo_ftlb: b.last.torque_lo_ftlb,
+            torque_hi_ftlb: b.last.torque_hi_ftlb,
+            damping_ratio: b.last.damping_ratio,
+            true_torque_ftlb: b.true_torque_ftlb,
+            transitions: b.transitions.clone(),
+            readings: b.readings,
+        })
+        .collect();
+    Summary {
+        duration_s,
+        stopped_because: why.to_string(),
+        processes,
+        tip_estimates: mon.tip_estimates,
+        tip_latency: mon.tip_latency(),
+        tip_accuracy: mon.tip_accuracy,
+        bolt_latency: mon.bolt_latency.percentiles(),
+        bolts,
+    }
+}
+
+fn light(status: u32) -> &'static str {
+    match status {
+        bolt_status::GREEN => "GREEN ",
+        bolt_status::YELLOW => "YELLOW",
+        bolt_status::RED => "RED   ",
+        bolt_status::INVALID => "INVALID",
+        _ => "?",
+    }
+}
+
+/// The live status block.
+pub fn status_text(procs: &[Supervised], mon: &Monitor, uptime_s: f64, prefix: &str) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "hubwatch up: prefix {prefix}, {uptime_s:.0} s");
+    let _ = writeln!(
+        o,
+        "  {:<12} {:<10} {:>7} {:>4} {:>9} {:>9} {:>7} {:>7} {:>9} {:>9} {:>9}",
+        "process", "state", "pid", "rst", "rx Hz", "tx Hz", "drops", "invalid", "p50", "p99", "max"
+    );
+    for p in procs {
+        let v = mon.procs.get(&p.name);
+        let state = match (p.state, v) {
+            (State::Ready, Some(v)) if v.last.flags & STATS_FLAG_STALE != 0 => "stale",
+            (s, _) => s.as_str(),
+        };
+        let pid = p.pid().map_or("-".to_string(), |x| x.to_string());
+        match v {
+            Some(v) => {
+                let s = v.last;
+                let _ = writeln!(
+                    o,
+                    "  {:<12} {:<10} {:>7} {:>4} {:>9.1} {:>9.1} {:>7} {:>7} {:>9} {:>9} {:>9}",
+                    p.name,
+                    state,
+                    pid,
+                    p.restarts,
+                    v.rx_hz,
+                    v.tx_hz,
+                    s.dropped,
+                    s.invalid,
+                    fmt_ns(s.latency_p50_ns),
+                    fmt_ns(s.latency_p99_ns),
+                    fmt_ns(s.latency_max_ns)
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    o,
+                    "  {:<12} {:<10} {:>7} {:>4}",
+                    p.name, state, pid, p.restarts
+                );
+            }
+        }
+    }
+    let l = mon.tip_latency();
+    let a = mon.tip_accuracy;
+    let d = mon.last_tip.map_or(f64::NAN, |t| t.deflection_m);
+    let _ = writeln!(
+        o,
+        "  tip: {:+.3} mm, {} estimates, acq→est p50 {} p99 {} max {}; vs truth NRMSE {:.2} %, peak {:+.2} %",
+        d * 1e3,
+        mon.tip_estimates,
+        fmt_ns(l.p50_ns),
+        fmt_ns(l.p99_ns),
+        fmt_ns(l.max_ns),
+        a.nrmse_pct,
+        a.peak_error_pct
+    );
+    for (id, b) in &mon.bolts_view {
+        let truth = b
+            .true_torque_ftlb
+            .map_or(String::new(), |t| format!(" (true {t:.1})"));
+        let _ = writeln!(
+            o,
+            "  bolt {id:>3}: {} torque {:5.1} ft-lb [{:5.1}, {:5.1}]{truth}, damping {:.3} %",
+            light(b.last.status),
+            b.last.torque_ftlb,
+            b.last.torque_lo_ftlb,
+            b.last.torque_hi_ftlb,
+            b.last.damping_ratio * 100.0
+        );
+    }
+    o
+}
+
+/// The summary as text.
+pub fn summary_text(s: &Summary) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "hubwatch up: stopped after {:.1} s ({})",
+        s.duration_s, s.stopped_because
+    );
+    for p in &s.processes {
+        let _ = writeln!(
+            o,
+            "  {:<12} {:<9} restarts {} rx {:.1} Hz tx {:.1} Hz, received {} published {} dropped {} invalid {}{}",
+            p.name,
+            p.state,
+            p.restarts,
+            p.rx_rate_hz,
+            p.tx_rate_hz,
+            p.received,
+            p.published,
+            p.dropped,
+            p.invalid,
+            p.last_exit
+                .as_ref()
+                .map_or(String::new(), |e| format!(", last {e}"))
+        );
+    }
+    let l = s.tip_latency;
+    let _ = writeln!(
+        o,
+        "  tip: {} estimates; acquisition→estimate p50 {} p99 {} p99.9 {} max {}; vs truth NRMSE {:.2} % peak {:+.2} % (raw, {} matched)",
+        s.tip_estimates,
+        fmt_ns(l.p50_ns),
+        fmt_ns(l.p99_ns),
+        fmt_ns(l.p999_ns),
+        fmt_ns(l.max_ns),
+        s.tip_accuracy.nrmse_pct,
+        s.tip_accuracy.peak_error_pct,
+        s.tip_accuracy.matched
+    );
+    let b = s.bolt_latency;
+    let _ = writeln!(
+        o,
+        "  bolts: sweep→status p50 {} p99 {} max {}",
+        fmt_ns(b.p50_ns),
+        fmt_ns(b.p99_ns),
+        fmt_ns(b.max_ns)
+    );
+    for b in &s.bolts {
+        let _ = writeln!(
+            o,
+            "  bolt {:>3}: {:<7} {:5.1} ft-lb [{:.1}, {:.1}]{}; history {}",
+            b.bolt_id,
+            b.status,
+            b.torque_ftlb,
+            b.torque_lo_ftlb,
+            b.torque_hi_ftlb,
+            b.true_torque_ftlb
+                .map_or(String::new(), |t| format!(" true {t:.1}")),
+            b.transitions.join(" → ")
+        );
+    }
+    o
+}
