@@ -24,13 +24,17 @@ use super::modal::{Damping, SecondOrder, damping_matrix, modes};
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
     /// Aluminium bench beam, non-collocated (force 5 cm from the root, accelerometer at the tip).
+    #[serde(rename = "lab-beam")]
     LabBeam,
     /// 1 m blade, force and accelerometer 0.79 m from the root.
     #[default]
+    #[serde(rename = "blade-1m")]
     Blade1m,
     /// 1 m blade, tip force and tip accelerometer (SCIENCE §10 conditions).
+    #[serde(rename = "blade-1m-tip")]
     Blade1mTip,
     /// Two-DOF spring–mass–damper chain.
+    #[serde(rename = "smd-2dof")]
     Smd2dof,
 }
 
