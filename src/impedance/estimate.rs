@@ -1,0 +1,456 @@
+//! The sweep-to-damping pipeline: validity checks, conductance peak, half-power, RFP.
+//!
+//! Steps for a sweep `(freq_hz, z_ohm)`:
+//! 1. shape and value checks (empty, oversized, too few, lengths, NaN/inf, monotonic);
+//! 2. `Y = 1/Z`; resonant conductance `r = Re Y − baseline`, the baseline being the line
+//!    through the mean conductance of the first and last few points (the dielectric-loss
+//!    conductance `ωC_Tδ` is linear in ω);
+//! 3. peak of `r` (not at an edge, not clipped), robust noise std from second differences;
+//! 4. half-power points of `r` at **half** its peak (`r ∝ c|H_v|²`), mobility exact formula;
+//!    points per bandwidth, peak-to-noise and neighbouring-peak checks;
+//! 5. [`Method::Rfp`] (primary): RFP fit of `Y/(iω)` over `f_pk ± w·(f2 − f1)`.
+//!
+//! [`DampingEstimator`] owns every buffer, sized at construction for the largest sweep; an
+//! estimate allocates nothing.
+#![forbid(unsafe_code)]
+// Index loops mirror the sample-by-sample maths (neighbours, crossings) more clearly than
+// iterator chains here.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::Complex;
+use serde::{Deserialize, Serialize};
+
+use super::halfpower::{half_power_points, zeta_mobility_exact};
+use super::rfp::{RfpWindow, fit_rfp};
+use super::{InvalidReason, MAX_SWEEP_POINTS, MIN_SWEEP_POINTS};
+
+/// Which estimator gives the reported damping ratio.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Rational-fraction-polynomial fit on complex admittance (primary).
+    #[default]
+    Rfp,
+    /// Exact half-power on the baseline-removed conductance (simple, fast, biased under noise).
+    HalfPower,
+}
+
+/// Estimator settings (`[bolts.estimator]` in TOML).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorConfig {
+    /// Estimator whose damping is reported.
+    pub method: Method,
+    /// Workspace size in points (largest sweep accepted), 32–65536.
+    pub max_points: usize,
+    /// Minimum points per half-power bandwidth (SCIENCE §8: 5).
+    pub min_ppb: f64,
+    /// Minimum resonant peak / noise std (SCIENCE §8: 20).
+    pub min_snr: f64,
+    /// Largest physical damping ratio (fraction, SCIENCE §8: 0.10).
+    pub max_damping_ratio: f64,
+    /// RFP window half-width in half-power bandwidths (f2 − f1), 1–10.
+    pub fit_half_width_bw: f64,
+    /// At most this many points enter the fit (decimated evenly), 16–1601.
+    pub max_fit_points: usize,
+    /// Sanathanan–Koerner passes after the Levy start, 1–50.
+    pub max_passes: u32,
+    /// A second local maximum within ±3 bandwidths and at least this fraction of the main
+    /// peak marks the sweep as several peaks.
+    pub second_peak_rel: f64,
+    /// Points at each end averaged for the conductance baseline and C0, ≥ 2.
+    pub edge_points: usize,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Rfp,
+            max_points: MAX_SWEEP_POINTS,
+            min_ppb: 5.0,
+            min_snr: 20.0,
+            max_damping_ratio: 0.10,
+            fit_half_width_bw: 3.0,
+            max_fit_points: 160,
+            max_passes: 8,
+            second_peak_rel: 0.2,
+            edge_points: 8,
+        }
+    }
+}
+
+/// One damping estimate and its quality figures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DampingEstimate {
+    /// Estimator that produced [`Self::damping_ratio`].
+    pub method: Method,
+    /// Damping ratio (fraction).
+    pub damping_ratio: f64,
+    /// 1σ uncertainty of `damping_ratio` (fit covariance for RFP, crossing-noise
+    /// propagation for half-power).
+    pub damping_std: f64,
+    /// Half-power damping ratio (always computed; the RFP's starting point).
+    pub half_power_damping_ratio: f64,
+    /// Refined conductance peak frequency, Hz.
+    pub peak_freq_hz: f64,
+    /// Natural frequency of the fitted pole (RFP) or the peak (half-power), Hz.
+    pub natural_freq_hz: f64,
+    /// Resonant conductance peak above baseline, S (the amplitude damage feature).
+    pub resonant_peak_s: f64,
+    /// Capacitance `Im Y / ω` averaged over the sweep edges, F.
+    pub c0_f: f64,
+    /// Points per half-power bandwidth at the peak.
+    pub ppb: f64,
+    /// Resonant peak / noise std.
+    pub snr: f64,
+}
+
+/// Sweep-to-damping estimator with its preallocated workspace.
+#[derive(Debug, Clone)]
+pub struct DampingEstimator {
+    cfg: EstimatorConfig,
+    y: Vec<Complex<f64>>,
+    r: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+/// 1.4826 · MAD is the std of a Gaussian; a second difference of white noise has variance 6σ².
+const MAD_TO_STD: f64 = 1.4826;
+
+impl DampingEstimator {
+    /// Builds the estimator and sizes its buffers for `cfg.max_points`.
+    #[must_use]
+    pub fn new(cfg: EstimatorConfig) -> Self {
+        let n = cfg.max_points.max(MIN_SWEEP_POINTS);
+        Self {
+            cfg,
+            y: vec![Complex::new(0.0, 0.0); n],
+            r: vec![0.0; n],
+            scratch: vec![0.0; n],
+        }
+    }
+
+    /// The configuration.
+    #[must_use]
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.cfg
+    }
+
+    /// Estimates the damping of the strongest mode in the sweep with the configured method.
+    ///
+    /// # Errors
+    /// An [`InvalidReason`] for every unusable sweep (see the module docs); never a number.
+    pub fn estimate(
+        &mut self,
+        freq_hz: &[f64],
+        z_ohm: &[Complex<f64>],
+    ) -> Result<DampingEstimate, InvalidReason> {
+        self.estimate_with(freq_hz, z_ohm, self.cfg.method)
+    }
+
+    /// As [`Self::estimate`] with an explicit method (for comparisons).
+    ///
+    /// # Errors
+    /// As [`Self::estimate`].
+    pub fn estimate_with(
+        &mut self,
+        freq_hz: &[f64],
+        z_ohm: &[Complex<f64>],
+        method: Method,
+    ) -> Result<DampingEstimate, InvalidReason> {
+        let n = freq_hz.len();
+        let cap = self.y.len().min(self.cfg.max_points.max(MIN_SWEEP_POINTS));
+        if n == 0 && z_ohm.is_empty() {
+            return Err(InvalidReason::EmptySweep);
+        }
+        if n != z_ohm.len() {
+            return Err(InvalidReason::LengthMismatch {
+                n_freq: n,
+                n_z: z_ohm.len(),
+            });
+        }
+        if n > cap {
+            return Err(InvalidReason::OversizedSweep { n, capacity: cap });
+        }
+        if n < MIN_SWEEP_POINTS {
+            return Err(InvalidReason::TooFewPoints {
+                n,
+                min: MIN_SWEEP_POINTS,
+            });
+        }
+        for i in 0..n {
+            let (f, z) = (freq_hz[i], z_ohm[i]);
+            if !(f.is_finite() && z.re.is_finite() && z.im.is_finite()) || z.norm_sqr() == 0.0 {
+                return Err(InvalidReason::NonFinite { index: i });
+            }
+            if f <= 0.0 || (i > 0 && f <= freq_hz[i - 1]) {
+                return Err(InvalidReason::NonMonotonicFrequency { index: i });
+            }
+            let y = z.inv();
+            if !(y.re.is_finite() && y.im.is_finite()) {
+                return Err(InvalidReason::NonFinite { index: i });
+            }
+            self.y[i] = y;
+        }
+        let y = &self.y[..n];
+        let m = self.cfg.edge_points.clamp(2, n / 4);
+
+        // Edge baseline of the conductance and C0.
+        let (mut g_lo, mut f_lo, mut g_hi, mut f_hi, mut c0) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..m {
+            let j = n - 1 - i;
+            g_lo += y[i].re;
+            f_lo += freq_hz[i];
+            g_hi += y[j].re;
+            f_hi += freq_hz[j];
+            c0 += y[i].im / (2.0 * std::f64::consts::PI * freq_hz[i])
+                + y[j].im / (2.0 * std::f64::consts::PI * freq_hz[j]);
+        }
+        let mf = m as f64;
+        let (g_lo, f_lo, g_hi, f_hi) = (g_lo / mf, f_lo / mf, g_hi / mf, f_hi / mf);
+        let c0_f = c0 / (2.0 * mf);
+        let slope = (g_hi - g_lo) / (f_hi - f_lo);
+        let r = &mut self.r[..n];
+        let mut k = 0;
+        let mut ymax = 0.0f64;
+        for i in 0..n {
+            r[i] = y[i].re - (g_lo + slope * (freq_hz[i] - f_lo));
+            if r[i] > r[k] {
+                k = i;
+            }
+            ymax = ymax.max(y[i].norm_sqr());
+        }
+        let pk = r[k];
+        if pk <= 0.0 {
+            return Err(InvalidReason::NoPeak);
+        }
+        if k < m || k + m >= n {
+            return Err(InvalidReason::PeakAtEdge { index: k });
+        }
+        // Clipping: an analyser at full scale returns the same |Y| for several points. 1e-9
+        // relative is far above round-off of a clamped value (1e-16) and far below the
+        // change between neighbouring samples of a resolved peak (≥ 1e-4 at 100 ppb).
+        let n_flat = y
+            .iter()
+            .filter(|v| v.norm_sqr() >= ymax * (1.0 - 2e-9))
+            .count();
+        if n_flat >= 3 {
+            return Err(InvalidReason::ClippedPeak { n_flat });
+        }
+
+        // Robust noise std of the conductance from second differences.
+        let s = &mut self.scratch[..n - 2];
+        for i in 1..n - 1 {
+            s[i - 1] = (y[i - 1].re - 2.0 * y[i].re + y[i + 1].re).abs();
+        }
+        let mid = s.len() / 2;
+        let (_, med, _) = s.select_nth_unstable_by(mid, f64::total_cmp);
+        let noise_std = MAD_TO_STD * *med / 6f64.sqrt();
+
+        let hp = half_power_points(freq_hz, r, k)?;
+        let bw = hp.f2_hz - hp.f1_hz;
+        let zeta_hp = zeta_mobility_exact(hp.f1_hz, hp.f2_hz);
+        let df = 0.5 * (freq_hz[k + 1] - freq_hz[k - 1]);
+        let ppb = bw / df;
+        if ppb < self.cfg.min_ppb {
+            return Err(InvalidReason::UnderResolved {
+                ppb,
+                min: self.cfg.min_ppb,
+            });
+        }
+        let snr = if noise_std > 0.0 {
+            hp.peak_power / noise_std
+        } else {
+            f64::INFINITY
+        };
+        if snr < self.cfg.min_snr {
+            return Err(InvalidReason::LowSnr {
+                snr,
+                min: self.cfg.min_snr,
+            });
+        }
+        if let Some(freq_hz) = second_peak(freq_hz, r, &hp, self.cfg.second_peak_rel, noise_std) {
+            return Err(InvalidReason::MultiplePeaks { freq_hz });
+        }
+
+        let mut est = DampingEstimate {
+            method,
+            damping_ratio: zeta_hp,
+            damping_std: half_power_std(freq_hz, r, &hp, noise_std),
+            half_power_damping_ratio: zeta_hp,
+            peak_freq_hz: hp.peak_freq_hz,
+            natural_freq_hz: hp.peak_freq_hz,
+            resonant_peak_s: hp.peak_power,
+            c0_f,
+            ppb,
+            snr,
+        };
+        if method == Method::Rfp {
+            let half = self.cfg.fit_half_width_bw * bw;
+            let lo = freq_hz.partition_point(|&f| f < hp.peak_freq_hz - half);
+            let hi = freq_hz.partition_point(|&f| f <= hp.peak_freq_hz + half);
+            let stride = (hi - lo).div_ceil(self.cfg.max_fit_points.max(16));
+            let win = RfpWindow {
+                lo,
+                hi,
+                stride,
+                center_hz: hp.peak_freq_hz,
+                divide_by_iw: true,
+            };
+            let fit = fit_rfp(freq_hz, y, win, self.cfg.max_passes)?;
+            if !(fit.damping_ratio > 0.0 && fit.damping_ratio <= self.cfg.max_damping_ratio) {
+                return Err(InvalidReason::NonPhysicalFit {
+                    damping_ratio: fit.damping_ratio,
+                });
+            }
+            if !(fit.natural_freq_hz >= freq_hz[lo] && fit.natural_freq_hz <= freq_hz[hi - 1]) {
+                return Err(InvalidReason::FitFailed);
+            }
+            est.damping_ratio = fit.damping_ratio;
+            est.damping_std = fit.damping_std;
+            est.natural_freq_hz = fit.natural_freq_hz;
+        } else if !(zeta_hp > 0.0 && zeta_hp <= self.cfg.max_damping_ratio) {
+            return Err(InvalidReason::NonPhysicalFit {
+                damping_ratio: zeta_hp,
+            });
+        }
+        Ok(est)
+    }
+}
+
+/// A second local maximum within ±3 bandwidths of the peak, outside the half-power band, at
+/// least `rel` of the peak. The curve is smoothed over 5 points first and the maximum must
+/// rise above the lowest point between it and the main peak by more than
+/// `max(8 % of the peak, 6σ/√5)`: 8 % is half the rise a 20 %-high coupled peak makes on the
+/// flank 2.5 bandwidths out, and 6σ/√5 keeps smoothed noise (σ/√5) from ever qualifying.
+fn second_peak(
+    freq_hz: &[f64],
+    r: &[f64],
+    hp: &super::halfpower::HalfPower,
+    rel: f64,
+    sigma: f64,
+) -> Option<f64> {
+    let n = r.len();
+    let pk = hp.peak_power;
+    let bw = hp.f2_hz - hp.f1_hz;
+    let dip = (0.08 * pk).max(6.0 * sigma / 5f64.sqrt());
+    let sm = |j: usize| {
+        let a = j.saturating_sub(2);
+        let b = (j + 2).min(n - 1);
+        (a..=b).map(|i| r[i]).sum::<f64>() / (b - a + 1) as f64
+    };
+    let is_local_max = |j: usize, v: f64| {
+        let a = j.saturating_sub(2);
+        let b = (j + 2).min(n - 1);
+        (a..=b).all(|i| sm(i) <= v)
+    };
+    let mut run_min = f64::INFINITY;
+    for j in hp.i2..n {
+        if freq_hz[j] > hp.peak_freq_hz + 3.0 * bw {
+            break;
+        }
+        let v = sm(j);
+        run_min = run_min.min(v);
+        if v >= rel * pk && v - run_min > dip && is_local_max(j, v) {
+            return Some(freq_hz[j]);
+        }
+    }
+    run_min = f64::INFINITY;
+    for j in (0..=hp.i1).rev() {
+        if freq_hz[j] < hp.peak_freq_hz - 3.0 * bw {
+            break;
+        }
+        let v = sm(j);
+        run_min = run_min.min(v);
+        if v >= rel * pk && v - run_min > dip && is_local_max(j, v) {
+            return Some(freq_hz[j]);
+        }
+    }
+    None
+}
+
+/// Propagates the noise std through the crossing interpolation: `δf = σ/|dr/df|` at each
+/// crossing, `δζ = √(δf1² + δf2²)/(2√(f1 f2))`.
+fn half_power_std(freq_hz: &[f64], r: &[f64], hp: &super::halfpower::HalfPower, sigma: f64) -> f64 {
+    let s1 = (r[hp.i1 + 1] - r[hp.i1]) / (freq_hz[hp.i1 + 1] - freq_hz[hp.i1]);
+    let s2 = (r[hp.i2] - r[hp.i2 - 1]) / (freq_hz[hp.i2] - freq_hz[hp.i2 - 1]);
+    let d1 = sigma / s1.abs().max(f64::MIN_POSITIVE);
+    let d2 = sigma / s2.abs().max(f64::MIN_POSITIVE);
+    (d1 * d1 + d2 * d2).sqrt() / (2.0 * (hp.f1_hz * hp.f2_hz).sqrt())
+}
+
+/// The two wrong estimators SCIENCE §7 warns about, kept to show their bias (evaluation and
+/// tests only; they allocate).
+pub mod wrong {
+    use nalgebra::Complex;
+
+    use super::super::InvalidReason;
+    use super::super::halfpower::{zeta_classical, zeta_mobility_exact};
+
+    fn crossings(f: &[f64], y: &[f64], level: f64, k: usize) -> Option<(f64, f64)> {
+        let mut i = k;
+        while i > 0 && y[i] > level {
+            i -= 1;
+        }
+        let mut j = k;
+        while j + 1 < y.len() && y[j] > level {
+            j += 1;
+        }
+        if y[i] > level || y[j] > level {
+            return None;
+        }
+        let lerp = |a: usize, b: usize| f[a] + (level - y[a]) / (y[b] - y[a]) * (f[b] - f[a]);
+        Some((lerp(i, i + 1), lerp(j - 1, j)))
+    }
+
+    /// Naive "−3 dB" on raw |Z|: the |Z| minimum (|Y| maximum), points where |Y| falls to
+    /// 1/√2 of it, classical formula. Ignores the capacitive background.
+    ///
+    /// # Errors
+    /// [`InvalidReason::MissingCrossing`] when the background keeps |Y| above the level,
+    /// [`InvalidReason::PeakAtEdge`] when the maximum is at an end.
+    pub fn naive_abs_z(freq_hz: &[f64], z_ohm: &[Complex<f64>]) -> Result<f64, InvalidReason> {
+        let y: Vec<f64> = z_ohm.iter().map(|z| 1.0 / z.norm()).collect();
+        let k = (0..y.len()).fold(0, |b, i| if y[i] > y[b] { i } else { b });
+        if k == 0 || k + 1 >= y.len() {
+            return Err(InvalidReason::PeakAtEdge { index: k });
+        }
+        let (f1, f2) = crossings(freq_hz, &y, y[k] / 2f64.sqrt(), k)
+            .ok_or(InvalidReason::MissingCrossing { upper: true })?;
+        Ok(zeta_classical(f1, f2, freq_hz[k]))
+    }
+
+    /// Baseline-removed conductance at 1/√2 of its peak (the level for |H|, not |H|²),
+    /// mobility formula: reads low by the factor √(√2 − 1) ≈ 0.644.
+    ///
+    /// # Errors
+    /// As [`naive_abs_z`].
+    pub fn conductance_inv_sqrt2(
+        freq_hz: &[f64],
+        z_ohm: &[Complex<f64>],
+        edge_points: usize,
+    ) -> Result<f64, InvalidReason> {
+        let n = freq_hz.len();
+        let g: Vec<f64> = z_ohm.iter().map(|z| z.inv().re).collect();
+        let m = edge_points.clamp(1, n / 4);
+        let mean = |r: std::ops::Range<usize>, v: &[f64]| {
+            r.clone().map(|i| v[i]).sum::<f64>() / r.len() as f64
+        };
+        let (g0, f0, g1, f1) = (
+            mean(0..m, &g),
+            mean(0..m, freq_hz),
+            mean(n - m..n, &g),
+            mean(n - m..n, freq_hz),
+        );
+        let r: Vec<f64> = (0..n)
+            .map(|i| g[i] - (g0 + (g1 - g0) / (f1 - f0) * (freq_hz[i] - f0)))
+            .collect();
+        let k = (0..n).fold(0, |b, i| if r[i] > r[b] { i } else { b });
+        if k == 0 || k + 1 >= n {
+            return Err(InvalidReason::PeakAtEdge { index: k });
+        }
+        let (fa, fb) = crossings(freq_hz, &r, r[k] / 2f64.sqrt(), k)
+            .ok_or(InvalidReason::MissingCrossing { upper: true })?;
+        Ok(zeta_mobility_exact(fa, fb))
+    }
+}
