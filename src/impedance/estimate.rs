@@ -8,7 +8,8 @@
 //! 3. peak of `r` (not at an edge, not clipped), robust noise std from second differences;
 //! 4. half-power points of `r` at **half** its peak (`r ∝ c|H_v|²`), mobility exact formula;
 //!    points per bandwidth, peak-to-noise and neighbouring-peak checks;
-//! 5. [`Method::Rfp`] (primary): RFP fit of `Y/(iω)` over `f_pk ± w·(f2 − f1)`.
+//! 5. [`Method::Rfp`] (primary): RFP fit of `Y/(iω)` over `f_pk ± w·(f2 − f1)`;
+//! 6. physical range of ζ, and each sweep edge at least two bandwidths from the mode.
 //!
 //! [`DampingEstimator`] owns every buffer, sized at construction for the largest sweep; an
 //! estimate allocates nothing.
@@ -313,6 +314,18 @@ impl DampingEstimator {
             return Err(InvalidReason::NonPhysicalFit {
                 damping_ratio: zeta_hp,
             });
+        }
+        // The window must hold the whole half-power band with room for the edge baseline:
+        // each edge at least two bandwidths (2·2ζf_n) from the mode. A window cut into the
+        // flank lifts the baseline and moves the measured crossings inwards (a 25 ft-lb peak
+        // cut 1 kHz below f_n reads 55 % low on half-power), so the crossing is "missing"
+        // even when one is found on the distorted curve.
+        let reach = 4.0 * est.damping_ratio * est.natural_freq_hz;
+        if est.natural_freq_hz - freq_hz[0] < reach {
+            return Err(InvalidReason::MissingCrossing { upper: false });
+        }
+        if freq_hz[n - 1] - est.natural_freq_hz < reach {
+            return Err(InvalidReason::MissingCrossing { upper: true });
         }
         Ok(est)
     }

@@ -101,3 +101,256 @@ fn rfp_on_admittance_bias_with_default_noise() {
         assert!(mean.abs() <= 0.01, "T {t}: bias {mean}");
     }
 }
+
+fn sweep_with(cfg: WasherConfig, torque: f64) -> SweepBuffer {
+    let mut buf = SweepBuffer::with_capacity(4096);
+    let mut rng = WasherSim::noise_rng(9, 0);
+    WasherSim::nominal(cfg)
+        .sweep_into(torque, &mut rng, &mut buf)
+        .unwrap();
+    buf
+}
+
+fn reason(est: &mut DampingEstimator, f: &[f64], z: &[Complex<f64>]) -> InvalidReason {
+    match est.estimate(f, z) {
+        Ok(e) => panic!("expected invalid, got {e:?}"),
+        Err(r) => r,
+    }
+}
+
+use crate::impedance::InvalidReason;
+
+/// Every kind of bad sweep gives `invalid` with its own reason, never a number.
+#[test]
+fn every_bad_sweep_is_invalid_with_its_reason() {
+    let mut est = DampingEstimator::new(EstimatorConfig::default());
+    let good = sweep_with(noiseless(), 10.0);
+    let (f, z) = (good.freq_hz().to_vec(), good.z_ohm().to_vec());
+    assert!(est.estimate(&f, &z).is_ok());
+
+    assert_eq!(reason(&mut est, &[], &[]), InvalidReason::EmptySweep);
+    assert!(matches!(
+        reason(&mut est, &f, &z[..800]),
+        InvalidReason::LengthMismatch {
+            n_freq: 801,
+            n_z: 800
+        }
+    ));
+    assert!(matches!(
+        reason(&mut est, &f[..20], &z[..20]),
+        InvalidReason::TooFewPoints { n: 20, .. }
+    ));
+    let big = sweep_with(
+        WasherConfig {
+            sweep: SweepSettings {
+                n_points: 1602,
+                ..SweepSettings::default()
+            },
+            ..noiseless()
+        },
+        10.0,
+    );
+    assert!(matches!(
+        reason(&mut est, big.freq_hz(), big.z_ohm()),
+        InvalidReason::OversizedSweep {
+            n: 1602,
+            capacity: 1601
+        }
+    ));
+
+    let mut zn = z.clone();
+    zn[10].re = f64::NAN;
+    assert_eq!(
+        reason(&mut est, &f, &zn),
+        InvalidReason::NonFinite { index: 10 }
+    );
+    let mut zi = z.clone();
+    zi[11].im = f64::INFINITY;
+    assert_eq!(
+        reason(&mut est, &f, &zi),
+        InvalidReason::NonFinite { index: 11 }
+    );
+    let mut fm = f.clone();
+    fm.swap(100, 101);
+    assert_eq!(
+        reason(&mut est, &fm, &z),
+        InvalidReason::NonMonotonicFrequency { index: 101 }
+    );
+
+    // A bare capacitor: no resonance at all.
+    let zc: Vec<Complex<f64>> = f
+        .iter()
+        .map(|&x| Complex::new(0.0, -1.0 / (2.0 * std::f64::consts::PI * x * 3.5e-9)))
+        .collect();
+    assert_eq!(reason(&mut est, &f, &zc), InvalidReason::NoPeak);
+
+    // The mode (≈ 52.2 kHz at 10 ft-lb) below the window: maximum at the first point.
+    let edge = sweep_with(
+        WasherConfig {
+            sweep: SweepSettings {
+                f_start_hz: 54e3,
+                f_stop_hz: 64e3,
+                ..SweepSettings::default()
+            },
+            ..noiseless()
+        },
+        10.0,
+    );
+    assert!(matches!(
+        reason(&mut est, edge.freq_hz(), edge.z_ohm()),
+        InvalidReason::PeakAtEdge { .. }
+    ));
+
+    // Analyser clipping: |Y| held at 90 % of its maximum, phase kept.
+    let ymax = z.iter().map(|v| 1.0 / v.norm()).fold(0.0, f64::max);
+    let zk: Vec<Complex<f64>> = z
+        .iter()
+        .map(|v| {
+            if 1.0 / v.norm() > 0.9 * ymax {
+                *v * (v.norm() * 0.9 * ymax).recip() * (1.0 / v.norm()).recip() * (1.0 / v.norm())
+            } else {
+                *v
+            }
+        })
+        .collect();
+    let zk: Vec<Complex<f64>> = zk
+        .iter()
+        .zip(&z)
+        .map(|(c, v)| {
+            if 1.0 / v.norm() > 0.9 * ymax {
+                *v / v.norm() / (0.9 * ymax)
+            } else {
+                *c
+            }
+        })
+        .collect();
+    assert!(matches!(
+        reason(&mut est, &f, &zk),
+        InvalidReason::ClippedPeak { .. }
+    ));
+
+    // A window that cuts the lower flank of a broad (25 ft-lb) peak: no lower crossing.
+    let cut = sweep_with(
+        WasherConfig {
+            sweep: SweepSettings {
+                f_start_hz: 51.6e3,
+                f_stop_hz: 70e3,
+                ..SweepSettings::default()
+            },
+            ..noiseless()
+        },
+        25.0,
+    );
+    assert!(
+        matches!(
+            reason(&mut est, cut.freq_hz(), cut.z_ohm()),
+            InvalidReason::MissingCrossing { upper: false }
+        ),
+        "{:?}",
+        est.estimate(cut.freq_hz(), cut.z_ohm())
+    );
+
+    // 41 points over 20 kHz: 500 Hz steps against a 640 Hz bandwidth at 0 ft-lb.
+    let coarse = sweep_with(
+        WasherConfig {
+            sweep: SweepSettings {
+                n_points: 41,
+                ..SweepSettings::default()
+            },
+            ..noiseless()
+        },
+        0.0,
+    );
+    assert!(matches!(
+        reason(&mut est, coarse.freq_hz(), coarse.z_ohm()),
+        InvalidReason::UnderResolved { .. }
+    ));
+
+    // 5 % noise on |Z| buries the 25 ft-lb peak (≈ 17 % of |Y|).
+    let noisy = sweep_with(
+        WasherConfig {
+            noise_rel: 0.05,
+            ..WasherConfig::default()
+        },
+        25.0,
+    );
+    assert!(matches!(
+        reason(&mut est, noisy.freq_hz(), noisy.z_ohm()),
+        InvalidReason::LowSnr { .. }
+    ));
+
+    // A structural resonance 4 % above the washer peak (the paper's double peaks > 10 ft-lb).
+    let coupled = CoupledResonance {
+        freq_ratio: 1.04,
+        damping_ratio: 0.005,
+        mass_kg: 0.05,
+        above_ftlb: 10.0,
+    };
+    let double = sweep_with(
+        WasherConfig {
+            coupled: Some(coupled),
+            ..noiseless()
+        },
+        15.0,
+    );
+    assert!(
+        matches!(
+            reason(&mut est, double.freq_hz(), double.z_ohm()),
+            InvalidReason::MultiplePeaks { .. }
+        ),
+        "{:?}",
+        est.estimate(double.freq_hz(), double.z_ohm())
+    );
+    // Below its onset torque the same washer is fine.
+    let single = sweep_with(
+        WasherConfig {
+            coupled: Some(coupled),
+            ..noiseless()
+        },
+        5.0,
+    );
+    assert!(est.estimate(single.freq_hz(), single.z_ohm()).is_ok());
+
+    // Non-physical: a 2.7 % mode against a 0.5 % ceiling.
+    let mut strict = DampingEstimator::new(EstimatorConfig {
+        max_damping_ratio: 0.005,
+        ..EstimatorConfig::default()
+    });
+    assert!(matches!(
+        reason(&mut strict, &f, &z),
+        InvalidReason::NonPhysicalFit { .. }
+    ));
+}
+
+/// C0 drift (a PZT, bond or cable fault) is caught by the classifier against the calibration.
+#[test]
+fn drifted_capacitance_is_invalid() {
+    use crate::bolts::{BoltClassifier, Calibration, ClassifierConfig};
+    use crate::impedance::pzt::PztPatch;
+    let cal = Calibration::default_shipped().unwrap();
+    let mut clf = BoltClassifier::new(ClassifierConfig::default(), cal).unwrap();
+    let ok = sweep_with(WasherConfig::default(), 20.0);
+    let r = clf.classify(1, ok.freq_hz(), ok.z_ohm());
+    assert_eq!(r.reason, 0, "{:?}", r.invalid);
+    // +20 % capacitance (e.g. a long cable).
+    let patch = PztPatch {
+        eps33t_rel: 1750.0 * 1.2,
+        ..PztPatch::default()
+    };
+    let bad = sweep_with(
+        WasherConfig {
+            patch,
+            ..WasherConfig::default()
+        },
+        20.0,
+    );
+    let r = clf.classify(1, bad.freq_hz(), bad.z_ohm());
+    assert!(
+        matches!(r.invalid, Some(InvalidReason::DriftedC0 { .. })),
+        "{:?}",
+        r.invalid
+    );
+    assert_eq!(r.status.code(), 3);
+    assert_eq!(r.reason, 16);
+    assert_eq!(r.reason_text(), "drifted capacitance");
+}
