@@ -81,6 +81,15 @@ pub struct Config {
     /// The bolts and their sweeps.
     #[serde(default)]
     pub hub: HubConfig,
+    /// The tip-deflection filter of the estimator.
+    #[serde(default)]
+    pub tip: crate::kalman::TipFilterConfig,
+    /// The bolt classifier.
+    #[serde(default)]
+    pub bolts: BoltsConfig,
+    /// The sensor simulator.
+    #[serde(default)]
+    pub sim: SimConfig,
     /// The launcher's policies.
     #[serde(default)]
     pub supervisor: SupervisorConfig,
@@ -137,19 +146,35 @@ impl Default for StreamConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HubConfig {
-    /// Ids of the instrumented bolts: each has `hubwatch/impedance/<id>` (1–64 bolts).
+    /// Ids of the instrumented bolts: each has `hubwatch/impedance/<id>` (1–64 bolts). The
+    /// classifier subscribes to these, and the simulator sweeps these (its scenario's own
+    /// `bolt_ids` is replaced by this list in the live set).
     pub bolt_ids: Vec<u32>,
-    /// Time between two sweeps of one bolt, s (0.05–60).
-    pub sweep_period_s: f64,
 }
 
 impl Default for HubConfig {
     fn default() -> Self {
-        HubConfig {
-            bolt_ids: vec![4, 9, 14, 19, 24, 29],
-            sweep_period_s: 0.5,
-        }
+        HubConfig { bolt_ids: vec![1, 4, 6, 9, 12, 14] }
     }
+}
+
+/// `[bolts]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoltsConfig {
+    /// Damping–torque calibration file (TOML, from `hubwatch calibrate`); the calibration
+    /// shipped with hubwatch when unset.
+    pub calibration_file: Option<String>,
+    /// Thresholds, hysteresis and the damping estimator.
+    pub classifier: crate::bolts::ClassifierConfig,
+}
+
+/// `[sim]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// The hub scenario: torque events, sweep cadence, washer population.
+    pub bolts: crate::sim::bolts::hub::HubScenarioConfig,
 }
 
 /// `[supervisor]`
@@ -394,7 +419,14 @@ impl Config {
         if ids.len() != h.bolt_ids.len() {
             return Err(invalid("hub.bolt_ids", "an id is listed twice"));
         }
-        range("hub.sweep_period_s", h.sweep_period_s, 0.05, 60.0, "s")?;
+        let sc = &self.sim.bolts;
+        range("sim.bolts.sweep_period_s", sc.sweep_period_s, 0.05, 60.0, "s")?;
+        if let Some(e) = sc.events.iter().find(|e| !h.bolt_ids.contains(&e.bolt_id)) {
+            return Err(invalid(
+                "sim.bolts.events",
+                format!("an event names bolt {}, which is not in hub.bolt_ids", e.bolt_id),
+            ));
+        }
         let v = &self.supervisor;
         range(
             "supervisor.ready_timeout_s",

@@ -14,6 +14,7 @@
 //! | [`impedance`] | PZT admittance, peak and damping estimation |
 //! | [`bolts`] | calibration, torque inversion, red/yellow/green, damage indices |
 //! | [`sim`] | seeded truth simulators: beam excitation and the bolted hub |
+//! | [`services`] | what the service processes run: sensor-sim, estimator, classifier |
 //! | [`supervise`] | the launcher behind `hubwatch up` |
 //! | [`plot`] | fonts and paths for the PNG figures |
 //! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
@@ -31,6 +32,7 @@ pub mod kalman;
 pub mod latency;
 pub mod model;
 pub mod plot;
+pub mod services;
 pub mod sim;
 pub mod supervise;
 pub mod transport;

@@ -319,6 +319,18 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
         }
     }
 
+    /// As [`Subscriber::receive`], with the sending publisher's id (it changes when a
+    /// publisher restarts, which resets its `seq`).
+    ///
+    /// # Errors
+    /// iceoryx2 receive failures.
+    pub fn receive_from(&self) -> Result<Option<(T, u128)>, TransportError> {
+        match self.port.receive().map_err(TransportError::Receive)? {
+            Some(sample) => Ok(Some((*sample.payload(), sample.origin().value()))),
+            None => Ok(None),
+        }
+    }
+
     pub(crate) fn listener(&self) -> Option<&Listener<Svc>> {
         self.listener.as_ref()
     }
@@ -483,6 +495,24 @@ where
             listener,
             _service: service,
         })
+    }
+
+    /// Hands the next message's header, elements (still in shared memory) and the sending
+    /// publisher's id to `f`; returns `None` when there is nothing to receive.
+    ///
+    /// # Errors
+    /// iceoryx2 receive failures.
+    pub fn receive_from_with<R>(
+        &self,
+        f: impl FnOnce(&H, &[T], u128) -> R,
+    ) -> Result<Option<R>, TransportError> {
+        match self.port.receive().map_err(TransportError::Receive)? {
+            Some(sample) => {
+                let origin = sample.origin().value();
+                Ok(Some(f(sample.user_header(), sample.payload(), origin)))
+            }
+            None => Ok(None),
+        }
     }
 
     /// Hands the next message's header and elements, still in shared memory, to `f`;
