@@ -28,8 +28,8 @@ pub struct Gdm {
     c: DVector<f64>,
     d_row: DVector<f64>,
     v_row: DVector<f64>,
-    hp_d: Biquad,
-    hp_v: Biquad,
+    hp_d: Option<Biquad>,
+    hp_v: Option<Biquad>,
     sigma_m: f64,
     max_zero_radius: f64,
     x: DVector<f64>,
@@ -57,12 +57,17 @@ pub fn max_zero_radius(model: &FilterModel) -> Result<f64, KalmanError> {
 }
 
 impl Gdm {
-    /// Builds the inverse filter with a drift-control high-pass at `hp_cutoff_hz`.
+    /// Builds the inverse filter with a drift-control high-pass at `hp_cutoff_hz` (`None`: no
+    /// high-pass; the estimate then random-walks and σ is that of 60 s of drift).
     ///
     /// # Errors
     /// [`KalmanError::NonMinimumPhase`] for zeros outside the unit circle,
     /// [`KalmanError::NoFeedthrough`] for D = 0, [`KalmanError::BadConfig`] for a bad cut-off.
-    pub fn new(model: &FilterModel, rate_hz: f64, hp_cutoff_hz: f64) -> Result<Self, KalmanError> {
+    pub fn new(
+        model: &FilterModel,
+        rate_hz: f64,
+        hp_cutoff_hz: Option<f64>,
+    ) -> Result<Self, KalmanError> {
         let radius = max_zero_radius(model)?;
         if radius > 1.0 + ZERO_RADIUS_TOL {
             return Err(KalmanError::NonMinimumPhase {
@@ -73,7 +78,9 @@ impl Gdm {
         let a_inv = &model.dm.a - &model.dm.b * &model.dm.c / d;
         let b_inv = &model.dm.b / d;
         let q = std::f64::consts::FRAC_1_SQRT_2;
-        let hp = Biquad::new(Band::HighPass, hp_cutoff_hz, rate_hz, q)?;
+        let hp = hp_cutoff_hz
+            .map(|fc| Biquad::new(Band::HighPass, fc, rate_hz, q))
+            .transpose()?;
         let n = model.n_states();
         let mut gdm = Self {
             a_inv,
@@ -96,15 +103,15 @@ impl Gdm {
 
     /// σ of the high-passed deflection due to white sensor noise σ_v: σ_v·‖h‖₂ with h the
     /// impulse response y → HP(d), summed over 30 high-pass time constants (its tail then is
-    /// below e⁻³⁰ of the start).
-    fn noise_sigma(&mut self, sigma_v: f64, rate_hz: f64, hp_cutoff_hz: f64) -> f64 {
-        let n_steps = ((30.0 * rate_hz / (std::f64::consts::TAU * hp_cutoff_hz)) as usize)
-            .clamp(1000, 2_000_000);
+    /// below e⁻³⁰ of the start); without a high-pass, over 60 s of drift.
+    fn noise_sigma(&mut self, sigma_v: f64, rate_hz: f64, hp_cutoff_hz: Option<f64>) -> f64 {
+        let span_s = hp_cutoff_hz.map_or(60.0, |fc| 30.0 / (std::f64::consts::TAU * fc));
+        let n_steps = ((span_s * rate_hz) as usize).clamp(1000, 3_000_000);
         let mut sum = 0.0;
         let mut y = 1.0;
         for _ in 0..n_steps {
             let d = self.d_row.dot(&self.x);
-            let h = self.hp_d.process(d);
+            let h = hp(&mut self.hp_d, d);
             sum += h * h;
             self.tmp.gemv(1.0, &self.a_inv, &self.x, 0.0);
             self.tmp.axpy(y, &self.b_inv, 1.0);
@@ -122,13 +129,17 @@ impl Gdm {
     }
 }
 
+fn hp(filter: &mut Option<Biquad>, x: f64) -> f64 {
+    filter.as_mut().map_or(x, |f| f.process(x))
+}
+
 impl TipFilter for Gdm {
     fn step(&mut self, accel_mps2: f64) -> Result<TipEstimate, KalmanError> {
         check_sample(accel_mps2, &mut self.counters)?;
         let innovation = accel_mps2 - self.c.dot(&self.x);
         let est = TipEstimate {
-            deflection_m: self.hp_d.process(self.d_row.dot(&self.x)),
-            velocity_mps: self.hp_v.process(self.v_row.dot(&self.x)),
+            deflection_m: hp(&mut self.hp_d, self.d_row.dot(&self.x)),
+            velocity_mps: hp(&mut self.hp_v, self.v_row.dot(&self.x)),
             sigma_m: self.sigma_m,
             innovation_mps2: innovation,
         };
@@ -142,8 +153,8 @@ impl TipFilter for Gdm {
     fn skip(&mut self) -> TipEstimate {
         // No measurement: the input estimate is its prior mean, 0.
         let est = TipEstimate {
-            deflection_m: self.hp_d.process(self.d_row.dot(&self.x)),
-            velocity_mps: self.hp_v.process(self.v_row.dot(&self.x)),
+            deflection_m: hp(&mut self.hp_d, self.d_row.dot(&self.x)),
+            velocity_mps: hp(&mut self.hp_v, self.v_row.dot(&self.x)),
             sigma_m: self.sigma_m,
             innovation_mps2: 0.0,
         };
@@ -155,8 +166,12 @@ impl TipFilter for Gdm {
 
     fn reset(&mut self) {
         self.x.fill(0.0);
-        self.hp_d.reset();
-        self.hp_v.reset();
+        if let Some(h) = self.hp_d.as_mut() {
+            h.reset();
+        }
+        if let Some(h) = self.hp_v.as_mut() {
+            h.reset();
+        }
     }
 
     fn counters(&self) -> FilterCounters {

@@ -209,7 +209,7 @@ impl FromStr for FilterKind {
 /// # n_elements = 5          # override the preset mesh
 /// # modes = 6               # keep only the first k modes
 /// # calibrate_f1_hz = 5.9   # model updating: fit E to this f1
-/// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10)
+/// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -232,7 +232,8 @@ pub struct TipFilterConfig {
     pub modes: Option<usize>,
     /// Model updating: scale E so that the first natural frequency is this, Hz.
     pub calibrate_f1_hz: Option<f64>,
-    /// GDM drift-control high-pass cut-off, Hz (default f1/10).
+    /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
+    /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
     pub hp_cutoff_hz: Option<f64>,
 }
 
@@ -278,7 +279,11 @@ pub fn build_from_model(
         }
         FilterKind::Gdm => {
             let cutoff = config.hp_cutoff_hz.unwrap_or(model.freq_hz[0] / 10.0);
-            Box::new(Gdm::new(model, config.rate_hz, cutoff)?)
+            Box::new(Gdm::new(
+                model,
+                config.rate_hz,
+                (cutoff > 0.0).then_some(cutoff),
+            )?)
         }
     })
 }

@@ -165,7 +165,12 @@ pub fn van_loan(
     Ok((ad, q))
 }
 
-/// Matrix exponential by scaling and squaring with the [13/13] Padé approximant (Higham 2005).
+/// Matrix exponential by scaling and squaring with the [13/13] Padé approximant (Higham 2005),
+/// after an exact power-of-two diagonal balancing (Parlett–Reinsch).
+///
+/// Math note: structural A_c mixes entries of size 1 and ω_max² (≈ 2.5e8 for the blade), so the
+/// raw 1-norm forces ~16 squarings whose error grows like 2^s; with B = D⁻¹AD balanced,
+/// ‖B‖ ≈ ω_max and e^A = D e^B D⁻¹ loses far less (D holds powers of 2, so it is exact).
 ///
 /// # Errors
 /// [`ModelError::NonFinite`] for a non-finite input or result, [`ModelError::Singular`] if the
@@ -193,6 +198,8 @@ pub fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>, ModelError> {
     // θ₁₃ of Higham (2005): below this 1-norm the [13/13] Padé error is under unit round-off.
     const THETA_13: f64 = 5.371920351148152;
     let n = a.nrows();
+    let (scale, a) = balance(a);
+    let a = &a;
     let norm1 = (0..n)
         .map(|j| a.column(j).iter().map(|v| v.abs()).sum::<f64>())
         .fold(0.0, f64::max);
@@ -224,10 +231,64 @@ pub fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>, ModelError> {
     for _ in 0..s {
         r = &r * &r;
     }
+    for i in 0..n {
+        for j in 0..n {
+            r[(i, j)] *= scale[i] / scale[j];
+        }
+    }
     if r.iter().any(|v| !v.is_finite()) {
         return Err(ModelError::NonFinite);
     }
     Ok(r)
+}
+
+/// Parlett–Reinsch balancing with radix 2: returns d and B = D⁻¹AD with row and column
+/// off-diagonal norms within a factor ~2 of each other.
+fn balance(a: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>) {
+    let n = a.nrows();
+    let mut b = a.clone();
+    let mut d = vec![1.0; n];
+    // Each sweep changes the scales by powers of 2; 100 sweeps is far beyond the ~10 the
+    // structural matrices need, and bounds the loop for pathological input.
+    for _ in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let (mut c, mut r) = (0.0, 0.0);
+            for j in 0..n {
+                if j != i {
+                    c += b[(j, i)].abs();
+                    r += b[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let mut g = r / 2.0;
+            while c < g {
+                f *= 2.0;
+                c *= 4.0;
+            }
+            g = r * 2.0;
+            while c >= g {
+                f /= 2.0;
+                c /= 4.0;
+            }
+            if (c + r) / f < 0.95 * s {
+                converged = false;
+                d[i] *= f;
+                for j in 0..n {
+                    b[(i, j)] /= f;
+                    b[(j, i)] *= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+    (d, b)
 }
 
 #[cfg(test)]

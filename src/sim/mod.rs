@@ -3,3 +3,4 @@
 
 pub mod bolts;
 pub mod tip;
+pub mod tip_eval;

@@ -1,1 +1,564 @@
 //! Truth simulation of the beam: excitation, exact discrete response, noisy accelerometer.
+//!
+//! The "true" beam is a [`ModelSpec`] (normally finer than the filter's, optionally with
+//! E/mass/damping/sensor-position mismatch: no inverse crime). Its damping is proportional,
+//! so it decouples into modes, each propagated exactly by its own 2×2 ZOH map with the force
+//! held over each sub-step (`oversample` sub-steps per output sample). Per sample that is
+//! ~12 flops per mode and no allocation, cheap enough for 50 kHz streaming.
+//!
+//! Random streams are ChaCha8 seeded by `seed`; channel `c` uses stream 2c for the force and
+//! 2c + 1 for the sensor noise, so channels are independent and each reproducible alone.
+//! Units: s, N, m, m/s, m/s².
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::kalman::biquad::{Band, Butterworth};
+use crate::model::{Mismatch, ModelError, ModelSpec, Preset, expm, modes};
+
+/// Errors of the truth simulator.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// The truth model could not be built.
+    #[error("truth model: {0}")]
+    Model(#[from] ModelError),
+    /// A configuration value is out of range (`field` names it).
+    #[error("tip simulation: {field} = {value} is out of range")]
+    BadConfig {
+        /// Config field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The truth model's damping does not decouple in its modes (relative coupling given).
+    #[error("truth damping is not proportional (modal coupling {coupling:e})")]
+    NonProportionalDamping {
+        /// Largest |off-diagonal| / diagonal of ΦᵀCΦ.
+        coupling: f64,
+    },
+}
+
+/// Force waveform family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExcitationKind {
+    /// Linear chirp `f_lo_hz → f_hi_hz` over the run, amplitude `amplitude_n`.
+    #[default]
+    Chirp,
+    /// Sine at `sine_hz`, amplitude `amplitude_n`.
+    Sine,
+    /// Half-sine impulses of `impulse_s`, uniform 4–12 N, every uniform 1–2 s.
+    Impulses,
+    /// Gaussian white noise low-passed (4th-order Butterworth) at `f_hi_hz`, RMS `amplitude_n`.
+    Random,
+}
+
+impl ExcitationKind {
+    /// All kinds.
+    pub const ALL: [ExcitationKind; 4] = [Self::Chirp, Self::Sine, Self::Impulses, Self::Random];
+
+    /// Command-line name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Chirp => "chirp",
+            Self::Sine => "sine",
+            Self::Impulses => "impulses",
+            Self::Random => "random",
+        }
+    }
+}
+
+impl fmt::Display for ExcitationKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ExcitationKind {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or(SimError::BadConfig {
+                field: "excitation",
+                value: f64::NAN,
+            })
+    }
+}
+
+/// How the force varies between sub-steps of the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Hold {
+    /// Held constant over each sub-step (exactly what a ZOH filter model assumes).
+    #[default]
+    Zoh,
+    /// Linear between sub-steps (first-order hold): a continuous force, as a real one is.
+    Foh,
+}
+
+/// Truth-run parameters (also usable as a TOML section by the sensor simulator).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TipSimConfig {
+    /// Rig preset the truth is derived from.
+    pub preset: Preset,
+    /// Excitation waveform.
+    pub excitation: ExcitationKind,
+    /// Output sample rate, Hz.
+    pub rate_hz: f64,
+    /// Run length, s (the chirp sweeps over it; streaming may run past it).
+    pub seconds: f64,
+    /// RNG seed.
+    pub seed: u64,
+    /// Channel index (selects independent random streams).
+    pub channel: u64,
+    /// Sensor noise as % of the RMS true acceleration (used if `noise_sigma_mps2` is unset).
+    pub noise_pct: f64,
+    /// Absolute sensor noise σ, m/s² (overrides `noise_pct`).
+    pub noise_sigma_mps2: Option<f64>,
+    /// Length of the noise-free pre-run that measures the RMS for `noise_pct`, s
+    /// (default: the whole run).
+    pub rms_window_s: Option<f64>,
+    /// Element count of the true beam (default: the preset's).
+    pub truth_elements: Option<usize>,
+    /// Parameter mismatch of the truth against the preset.
+    pub mismatch: Mismatch,
+    /// Exact sub-steps per output sample (force re-sampled at each), 1–1000.
+    pub oversample: usize,
+    /// Force interpolation between sub-steps.
+    pub hold: Hold,
+    /// Chirp/sine/random amplitude, N (random: RMS).
+    pub amplitude_n: f64,
+    /// Chirp start frequency, Hz.
+    pub f_lo_hz: f64,
+    /// Chirp end frequency (and random-force band edge), Hz.
+    pub f_hi_hz: f64,
+    /// Sine frequency, Hz.
+    pub sine_hz: f64,
+    /// Impulse (half-sine) duration, s.
+    pub impulse_s: f64,
+}
+
+impl Default for TipSimConfig {
+    fn default() -> Self {
+        Self {
+            preset: Preset::Blade1mTip,
+            excitation: ExcitationKind::Chirp,
+            rate_hz: 1000.0,
+            seconds: 40.0,
+            seed: 1,
+            channel: 0,
+            noise_pct: 5.0,
+            noise_sigma_mps2: None,
+            rms_window_s: None,
+            truth_elements: None,
+            mismatch: Mismatch::default(),
+            oversample: 1,
+            hold: Hold::Zoh,
+            amplitude_n: 1.0,
+            f_lo_hz: 0.5,
+            f_hi_hz: 50.0,
+            sine_hz: 6.0,
+            impulse_s: 0.008,
+        }
+    }
+}
+
+/// One output sample of the truth run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TruthSample {
+    /// Sample time, s.
+    pub t_s: f64,
+    /// Force held from this sample to the next, N.
+    pub force_n: f64,
+    /// True tip deflection, m.
+    pub deflection_m: f64,
+    /// True tip velocity, m/s.
+    pub velocity_mps: f64,
+    /// Noise-free acceleration at the sensor, m/s².
+    pub accel_true_mps2: f64,
+    /// Measured acceleration (with noise), m/s².
+    pub accel_mps2: f64,
+}
+
+/// Stateful force waveform (allocation-free after construction).
+#[derive(Debug, Clone)]
+struct ForceGen {
+    kind: ExcitationKind,
+    amplitude_n: f64,
+    f_lo_hz: f64,
+    sweep_rate_hzps: f64,
+    sine_hz: f64,
+    impulse_s: f64,
+    next_impulse_s: f64,
+    impulse_start_s: f64,
+    impulse_n: f64,
+    lowpass: Option<Butterworth>,
+    white_scale: f64,
+    rng: ChaCha8Rng,
+}
+
+impl ForceGen {
+    fn new(c: &TipSimConfig, sub_rate_hz: f64) -> Result<Self, SimError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+        rng.set_stream(2 * c.channel);
+        let (lowpass, white_scale) = if c.excitation == ExcitationKind::Random {
+            let lp = Butterworth::new(Band::LowPass, 4, c.f_hi_hz, sub_rate_hz).map_err(|_| {
+                SimError::BadConfig {
+                    field: "f_hi_hz",
+                    value: c.f_hi_hz,
+                }
+            })?;
+            // Math note: a 4th-order Butterworth has noise bandwidth B·(π/8)/sin(π/8) = 1.026B,
+            // so white noise of σ_w gives σ_w²·2·1.026B/f_s out; scale σ_w to the target RMS.
+            let enbw = (std::f64::consts::PI / 8.0) / (std::f64::consts::PI / 8.0).sin();
+            (
+                Some(lp),
+                c.amplitude_n * (sub_rate_hz / (2.0 * enbw * c.f_hi_hz)).sqrt(),
+            )
+        } else {
+            (None, 0.0)
+        };
+        let mut g = Self {
+            kind: c.excitation,
+            amplitude_n: c.amplitude_n,
+            f_lo_hz: c.f_lo_hz,
+            sweep_rate_hzps: (c.f_hi_hz - c.f_lo_hz) / c.seconds,
+            sine_hz: c.sine_hz,
+            impulse_s: c.impulse_s,
+            next_impulse_s: 0.0,
+            impulse_start_s: f64::NEG_INFINITY,
+            impulse_n: 0.0,
+            lowpass,
+            white_scale,
+            rng,
+        };
+        g.next_impulse_s = g.rng.gen_range(0.5..1.0);
+        Ok(g)
+    }
+
+    /// Force at time `t_s`; times must be non-decreasing.
+    fn at(&mut self, t_s: f64) -> f64 {
+        use std::f64::consts::{PI, TAU};
+        match self.kind {
+            ExcitationKind::Chirp => {
+                self.amplitude_n
+                    * (TAU * (self.f_lo_hz * t_s + 0.5 * self.sweep_rate_hzps * t_s * t_s)).sin()
+            }
+            ExcitationKind::Sine => self.amplitude_n * (TAU * self.sine_hz * t_s).sin(),
+            ExcitationKind::Impulses => {
+                if t_s >= self.next_impulse_s {
+                    self.impulse_start_s = self.next_impulse_s;
+                    self.impulse_n = self.rng.gen_range(4.0..12.0);
+                    self.next_impulse_s += self.rng.gen_range(1.0..2.0);
+                }
+                let tau = t_s - self.impulse_start_s;
+                if (0.0..self.impulse_s).contains(&tau) {
+                    self.impulse_n * (PI * tau / self.impulse_s).sin()
+                } else {
+                    0.0
+                }
+            }
+            ExcitationKind::Random => {
+                let w: f64 = StandardNormal.sample(&mut self.rng);
+                match self.lowpass.as_mut() {
+                    Some(lp) => lp.process(w * self.white_scale),
+                    None => 0.0,
+                }
+            }
+        }
+    }
+}
+
+/// One mode's exact 2×2 discrete map and its output weights.
+#[derive(Debug, Clone, Copy)]
+struct ModeMap {
+    a: [[f64; 2]; 2],
+    b: [f64; 2],
+    /// FOH slope term: response to the force ramp over a sub-step (zero for ZOH).
+    b1: [f64; 2],
+    /// φᵀs_p, N → modal force.
+    p: f64,
+    /// ω², 2ζω.
+    k: f64,
+    c: f64,
+    /// s_aᵀφ, s_dᵀφ.
+    sa: f64,
+    sd: f64,
+}
+
+/// The streaming truth generator: call [`TipSimulator::next_sample`] once per sample.
+#[derive(Debug, Clone)]
+pub struct TipSimulator {
+    maps: Vec<ModeMap>,
+    state: Vec<[f64; 2]>,
+    force: ForceGen,
+    noise_rng: ChaCha8Rng,
+    sigma_v_mps2: f64,
+    dt_s: f64,
+    sub_dt_s: f64,
+    oversample: usize,
+    k: u64,
+    /// Force at the current sub-step, and whether it has been drawn yet.
+    u_now: Option<f64>,
+    freq_hz: Vec<f64>,
+}
+
+impl TipSimulator {
+    /// Builds the truth model and, for `noise_pct`, measures the RMS acceleration in a
+    /// noise-free pre-run of `rms_window_s` (default the whole run).
+    ///
+    /// # Errors
+    /// [`SimError::BadConfig`] for out-of-range values, model errors,
+    /// [`SimError::NonProportionalDamping`].
+    pub fn new(config: &TipSimConfig) -> Result<Self, SimError> {
+        let checks = [
+            ("rate_hz", config.rate_hz, config.rate_hz > 0.0),
+            ("seconds", config.seconds, config.seconds > 0.0),
+            ("noise_pct", config.noise_pct, config.noise_pct >= 0.0),
+            ("amplitude_n", config.amplitude_n, config.amplitude_n >= 0.0),
+            ("impulse_s", config.impulse_s, config.impulse_s > 0.0),
+            (
+                "oversample",
+                config.oversample as f64,
+                config.oversample >= 1 && config.oversample <= 1000,
+            ),
+        ];
+        for (field, value, ok) in checks {
+            if !(ok && value.is_finite()) {
+                return Err(SimError::BadConfig { field, value });
+            }
+        }
+        let spec = truth_spec(config);
+        let mut sim = Self::from_spec(&spec, config)?;
+        sim.sigma_v_mps2 = match config.noise_sigma_mps2 {
+            Some(s) if s.is_finite() && s >= 0.0 => s,
+            Some(s) => {
+                return Err(SimError::BadConfig {
+                    field: "noise_sigma_mps2",
+                    value: s,
+                });
+            }
+            None => {
+                let window_s = config
+                    .rms_window_s
+                    .unwrap_or(config.seconds)
+                    .clamp(0.0, config.seconds);
+                let n = ((window_s * config.rate_hz) as usize).max(1);
+                let mut pre = sim.clone();
+                let sum_sq: f64 = (0..n)
+                    .map(|_| pre.next_sample().accel_true_mps2.powi(2))
+                    .sum();
+                config.noise_pct / 100.0 * (sum_sq / n as f64).sqrt()
+            }
+        };
+        Ok(sim)
+    }
+
+    fn from_spec(spec: &ModelSpec, config: &TipSimConfig) -> Result<Self, SimError> {
+        let sys = spec.second_order()?;
+        let md = modes(&sys.k, &sys.m)?;
+        let phi = &md.shapes;
+        let cm = phi.transpose() * &sys.c * phi;
+        let n = sys.n_dof();
+        let mut coupling = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                if i != j {
+                    coupling = coupling.max(
+                        cm[(i, j)].abs()
+                            / (cm[(i, i)] * cm[(j, j)])
+                                .abs()
+                                .sqrt()
+                                .max(f64::MIN_POSITIVE),
+                    );
+                }
+            }
+        }
+        // Rayleigh and modal damping decouple to round-off (~1e-12 relative); anything at
+        // 1e-8 is a genuinely non-proportional damper.
+        if coupling > 1e-8 {
+            return Err(SimError::NonProportionalDamping { coupling });
+        }
+        let sub_dt_s = 1.0 / (config.rate_hz * config.oversample as f64);
+        let mut maps = Vec::with_capacity(n);
+        for i in 0..n {
+            let (w, c) = (md.omega_rps[i], cm[(i, i)]);
+            // Math note: with z = [η, η', u, u̇] and ü = 0, expm(MΔt) gives the ZOH term in
+            // column 2 and ∫₀^Δt e^{A(Δt−s)}B s ds in column 3; dividing the latter by Δt gives
+            // the response to a unit force change spread linearly over the sub-step.
+            #[rustfmt::skip]
+            let aug = DMatrix::from_row_slice(4, 4, &[
+                0.0, 1.0, 0.0, 0.0,
+                -w * w, -c, 1.0, 0.0,
+                0.0, 0.0, 0.0, 1.0,
+                0.0, 0.0, 0.0, 0.0,
+            ]) * sub_dt_s;
+            let e = expm(&aug)?;
+            let foh = config.hold == Hold::Foh;
+            maps.push(ModeMap {
+                a: [[e[(0, 0)], e[(0, 1)]], [e[(1, 0)], e[(1, 1)]]],
+                b: [e[(0, 2)], e[(1, 2)]],
+                b1: if foh {
+                    [e[(0, 3)] / sub_dt_s, e[(1, 3)] / sub_dt_s]
+                } else {
+                    [0.0; 2]
+                },
+                p: phi.column(i).dot(&sys.s_p),
+                k: w * w,
+                c,
+                sa: phi.column(i).dot(&sys.s_a),
+                sd: phi.column(i).dot(&sys.s_d),
+            });
+        }
+        let mut noise_rng = ChaCha8Rng::seed_from_u64(config.seed);
+        noise_rng.set_stream(2 * config.channel + 1);
+        Ok(Self {
+            state: vec![[0.0; 2]; n],
+            maps,
+            force: ForceGen::new(config, config.rate_hz * config.oversample as f64)?,
+            noise_rng,
+            sigma_v_mps2: 0.0,
+            dt_s: 1.0 / config.rate_hz,
+            sub_dt_s,
+            oversample: config.oversample,
+            k: 0,
+            u_now: None,
+            freq_hz: md.freq_hz(),
+        })
+    }
+
+    /// Sensor noise σ in use, m/s².
+    #[must_use]
+    pub fn sigma_v_mps2(&self) -> f64 {
+        self.sigma_v_mps2
+    }
+
+    /// Natural frequencies of the true beam, Hz.
+    #[must_use]
+    pub fn freq_hz(&self) -> &[f64] {
+        &self.freq_hz
+    }
+
+    /// The next sample: outputs at t_k = k/rate, then the state advances to t_{k+1}.
+    /// No allocation; ~12 flops per mode and sub-step.
+    pub fn next_sample(&mut self) -> TruthSample {
+        let t_s = self.k as f64 * self.dt_s;
+        let u = match self.u_now {
+            Some(u) => u,
+            None => self.force.at(t_s),
+        };
+        let (mut d, mut v, mut a) = (0.0, 0.0, 0.0);
+        for (m, x) in self.maps.iter().zip(&self.state) {
+            d += m.sd * x[0];
+            v += m.sd * x[1];
+            a += m.sa * (m.p * u - m.k * x[0] - m.c * x[1]);
+        }
+        let noise: f64 = if self.sigma_v_mps2 > 0.0 {
+            StandardNormal.sample(&mut self.noise_rng)
+        } else {
+            0.0
+        };
+        let sample = TruthSample {
+            t_s,
+            force_n: u,
+            deflection_m: d,
+            velocity_mps: v,
+            accel_true_mps2: a,
+            accel_mps2: a + self.sigma_v_mps2 * noise,
+        };
+        let mut us = u;
+        for sub in 1..=self.oversample {
+            // The force at the end of the sub-step (ZOH ignores it through b1 = 0 but still
+            // draws it, so both holds see the same waveform and random stream).
+            let u_next = self.force.at(t_s + sub as f64 * self.sub_dt_s);
+            let du = u_next - us;
+            for (m, x) in self.maps.iter().zip(self.state.iter_mut()) {
+                let (f, df) = (m.p * us, m.p * du);
+                *x = [
+                    m.a[0][0] * x[0] + m.a[0][1] * x[1] + m.b[0] * f + m.b1[0] * df,
+                    m.a[1][0] * x[0] + m.a[1][1] * x[1] + m.b[1] * f + m.b1[1] * df,
+                ];
+            }
+            us = u_next;
+        }
+        self.u_now = Some(us);
+        self.k += 1;
+        sample
+    }
+}
+
+/// The truth model a config describes: the preset, re-meshed and mismatched.
+#[must_use]
+pub fn truth_spec(config: &TipSimConfig) -> ModelSpec {
+    config
+        .preset
+        .spec()
+        .perturbed(&config.mismatch, config.truth_elements)
+}
+
+/// A whole run in columns.
+#[derive(Debug, Clone, Default)]
+pub struct TruthRecord {
+    /// Time, s.
+    pub t_s: Vec<f64>,
+    /// Force, N.
+    pub force_n: Vec<f64>,
+    /// True deflection, m.
+    pub deflection_m: Vec<f64>,
+    /// True velocity, m/s.
+    pub velocity_mps: Vec<f64>,
+    /// Noise-free acceleration, m/s².
+    pub accel_true_mps2: Vec<f64>,
+    /// Measured acceleration, m/s².
+    pub accel_mps2: Vec<f64>,
+    /// Noise σ used, m/s².
+    pub sigma_v_mps2: f64,
+}
+
+/// Batch run: `seconds·rate_hz` samples of the streaming generator.
+///
+/// # Errors
+/// As [`TipSimulator::new`].
+pub fn simulate(config: &TipSimConfig) -> Result<TruthRecord, SimError> {
+    let mut sim = TipSimulator::new(config)?;
+    let n = (config.seconds * config.rate_hz).round() as usize;
+    let mut r = TruthRecord {
+        sigma_v_mps2: sim.sigma_v_mps2(),
+        ..Default::default()
+    };
+    for v in [
+        &mut r.t_s,
+        &mut r.force_n,
+        &mut r.deflection_m,
+        &mut r.velocity_mps,
+        &mut r.accel_true_mps2,
+        &mut r.accel_mps2,
+    ] {
+        v.reserve(n);
+    }
+    for _ in 0..n {
+        let s = sim.next_sample();
+        r.t_s.push(s.t_s);
+        r.force_n.push(s.force_n);
+        r.deflection_m.push(s.deflection_m);
+        r.velocity_mps.push(s.velocity_mps);
+        r.accel_true_mps2.push(s.accel_true_mps2);
+        r.accel_mps2.push(s.accel_mps2);
+    }
+    Ok(r)
+}
+
+#[cfg(test)]
+#[path = "tip_tests.rs"]
+mod tests;

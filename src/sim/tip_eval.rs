@@ -1,0 +1,179 @@
+//! The tip-deflection evaluation: one case = truth run + filter run + scores
+//! (SCIENCE §10 conditions by default). Timing is left to the caller (no clocks here).
+
+use serde::Serialize;
+
+use super::tip::{ExcitationKind, Hold, SimError, TipSimConfig, simulate};
+use crate::kalman::metrics::{Scores, dynamic_band, nrmse_pct, peak_error_pct};
+use crate::kalman::{FilterKind, FilterModel, KalmanError, TipFilterConfig, build_from_model};
+use crate::model::{Mismatch, Preset};
+
+/// Errors of an evaluation case.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// The truth simulation failed.
+    #[error("truth: {0}")]
+    Sim(#[from] SimError),
+    /// The filter could not be built or stepped.
+    #[error("filter: {0}")]
+    Kalman(#[from] KalmanError),
+}
+
+/// One cell of the evaluation matrix.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Case {
+    /// Rig preset (filter model and truth base).
+    pub preset: Preset,
+    /// Excitation.
+    pub excitation: ExcitationKind,
+    /// Filter.
+    pub filter: FilterKind,
+    /// Matched truth (same mesh, no mismatch) or mismatched (finer mesh + `mismatch`).
+    pub matched: bool,
+    /// Sensor noise, % of RMS true acceleration.
+    pub noise_pct: f64,
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+    /// Run length, s.
+    pub seconds: f64,
+    /// RNG seed.
+    pub seed: u64,
+    /// Truth mesh when mismatched.
+    pub truth_elements: usize,
+    /// Parameter mismatch when mismatched.
+    pub mismatch: Mismatch,
+    /// Truth sub-steps per sample when mismatched (matched runs use 1 and ZOH, exactly the
+    /// filter's assumption).
+    pub oversample: usize,
+    /// Force interpolation of the mismatched truth.
+    pub hold: Hold,
+    /// GDM drift-control cut-off, Hz (`None`: f1/10; `Some(0.0)`: off, for offline scoring).
+    pub hp_cutoff_hz: Option<f64>,
+}
+
+impl Case {
+    /// SCIENCE §10 conditions: blade tip/tip, 1 kHz, 40 s, 5 % noise, mismatch = 20
+    /// elements and E +1 %.
+    #[must_use]
+    pub fn science(excitation: ExcitationKind, filter: FilterKind, matched: bool) -> Self {
+        Self {
+            preset: Preset::Blade1mTip,
+            excitation,
+            filter,
+            matched,
+            noise_pct: 5.0,
+            rate_hz: 1000.0,
+            seconds: 40.0,
+            seed: 1,
+            truth_elements: 20,
+            mismatch: Mismatch {
+                e_pct: 1.0,
+                ..Mismatch::default()
+            },
+            oversample: 10,
+            hold: Hold::Foh,
+            hp_cutoff_hz: None,
+        }
+    }
+
+    /// The truth-run configuration of this case.
+    #[must_use]
+    pub fn truth_config(&self) -> TipSimConfig {
+        TipSimConfig {
+            preset: self.preset,
+            excitation: self.excitation,
+            rate_hz: self.rate_hz,
+            seconds: self.seconds,
+            seed: self.seed,
+            noise_pct: self.noise_pct,
+            truth_elements: if self.matched {
+                None
+            } else {
+                Some(self.truth_elements)
+            },
+            mismatch: if self.matched {
+                Mismatch::default()
+            } else {
+                self.mismatch
+            },
+            oversample: if self.matched { 1 } else { self.oversample },
+            hold: if self.matched { Hold::Zoh } else { self.hold },
+            ..TipSimConfig::default()
+        }
+    }
+
+    /// The filter configuration, given the sensor σ the truth run used.
+    #[must_use]
+    pub fn filter_config(&self, sigma_v_mps2: f64) -> TipFilterConfig {
+        TipFilterConfig {
+            preset: self.preset,
+            filter: self.filter,
+            rate_hz: self.rate_hz,
+            sigma_v_mps2: sigma_v_mps2.max(1e-9),
+            hp_cutoff_hz: self.hp_cutoff_hz,
+            ..TipFilterConfig::default()
+        }
+    }
+}
+
+/// Result of one case.
+#[derive(Debug, Clone)]
+pub struct CaseResult {
+    /// Dynamic-band scores (zero-phase 4th-order Butterworth high-pass at f1/3 on both).
+    pub band: Scores,
+    /// Raw scores.
+    pub raw: Scores,
+    /// The high-pass cut-off used, Hz.
+    pub band_cutoff_hz: f64,
+    /// True deflection, m.
+    pub truth_m: Vec<f64>,
+    /// Estimated deflection, m.
+    pub estimate_m: Vec<f64>,
+    /// Estimated σ, m (last sample).
+    pub sigma_m: f64,
+    /// Sample times, s.
+    pub t_s: Vec<f64>,
+    /// Sensor σ of the run, m/s².
+    pub sigma_v_mps2: f64,
+}
+
+/// Runs one case.
+///
+/// # Errors
+/// Truth or filter failures.
+pub fn run(case: &Case) -> Result<CaseResult, EvalError> {
+    let rec = simulate(&case.truth_config())?;
+    let fc = case.filter_config(rec.sigma_v_mps2);
+    let model = FilterModel::new(&fc)?;
+    let mut filter = build_from_model(&fc, &model)?;
+    let mut estimate_m = Vec::with_capacity(rec.accel_mps2.len());
+    let mut sigma_m = 0.0;
+    for &y in &rec.accel_mps2 {
+        let e = filter.step(y)?;
+        estimate_m.push(e.deflection_m);
+        sigma_m = e.sigma_m;
+    }
+    let band_cutoff_hz = model.freq_hz[0] / 3.0;
+    let (tb, eb) = dynamic_band(&rec.deflection_m, &estimate_m, case.rate_hz, band_cutoff_hz)?;
+    Ok(CaseResult {
+        band: Scores {
+            peak_pct: peak_error_pct(&tb, &eb),
+            nrmse_pct: nrmse_pct(&tb, &eb),
+        },
+        raw: Scores {
+            peak_pct: peak_error_pct(&rec.deflection_m, &estimate_m),
+            nrmse_pct: nrmse_pct(&rec.deflection_m, &estimate_m),
+        },
+        band_cutoff_hz,
+        truth_m: rec.deflection_m,
+        estimate_m,
+        sigma_m,
+        t_s: rec.t_s,
+        sigma_v_mps2: rec.sigma_v_mps2,
+    })
+}
+
+#[cfg(test)]
+#[path = "tip_eval_tests.rs"]
+mod tests;
