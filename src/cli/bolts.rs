@@ -1,61 +1,515 @@
 //! Bolt subcommands: `simulate bolts`, `calibrate`, `classify`, `eval bolts`.
+//!
+//! Sweeps travel as CSV files (format in `docs/csv.md`, "Sweep CSV"): `# key = value`
+//! metadata lines, the header `freq_hz,z_re_ohm,z_im_ohm`, one point per line. This file owns
+//! the reading and writing; the science is in `impedance`, `bolts` and `sim::bolts`.
 
+use std::fmt::Write as _;
 use std::io::Write;
+use std::path::{Path, PathBuf};
 
+use anyhow::{Context, bail};
 use clap::Args;
+
+use crate::bolts::{BoltClassifier, Calibration, CalibrationSample, ClassifierConfig, FitOptions};
+use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Method, SweepBuffer};
+use crate::sim::bolts::campaign::CalibrationCampaign;
+use crate::sim::bolts::{SweepSettings, WasherConfig};
+
+mod eval;
+mod plots;
+
+pub use eval::EvalBoltsArgs;
+
+/// The first line of every sweep CSV.
+pub const SWEEP_CSV_MAGIC: &str = "# hubwatch sweep v1";
+/// The column header of every sweep CSV.
+pub const SWEEP_CSV_HEADER: &str = "freq_hz,z_re_ohm,z_im_ohm";
+
+/// Estimator choice on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Rational-fraction polynomial on complex admittance (primary).
+    Rfp,
+    /// Exact half-power on the baseline-removed conductance.
+    HalfPower,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Rfp => Method::Rfp,
+            MethodArg::HalfPower => Method::HalfPower,
+        }
+    }
+}
 
 /// `hubwatch simulate bolts`
 #[derive(Debug, Args)]
-pub struct SimulateBoltsArgs {}
+pub struct SimulateBoltsArgs {
+    /// Torques to simulate, ft-lb, comma separated (the paper: 0,1,5,10,15,20).
+    #[arg(long, value_delimiter = ',', default_value = "0,1,5,10,15,20")]
+    pub torques: Vec<f64>,
+    /// Number of washers (each with its own drawn scatter; the paper used 7).
+    #[arg(long, default_value_t = 7)]
+    pub washers: u32,
+    /// Sweeps per washer and torque.
+    #[arg(long, default_value_t = 1)]
+    pub repeats: u32,
+    /// Population and noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Sweep points (401–1601).
+    #[arg(long, default_value_t = 801)]
+    pub points: usize,
+    /// Sweep start, Hz.
+    #[arg(long, default_value_t = 40e3)]
+    pub f_start_hz: f64,
+    /// Sweep stop, Hz.
+    #[arg(long, default_value_t = 60e3)]
+    pub f_stop_hz: f64,
+    /// Measurement noise, std of Re and Im relative to |Z| (0.002 = 0.2 %).
+    #[arg(long, default_value_t = 0.002)]
+    pub noise_rel: f64,
+    /// Washer-to-washer damping scatter, 1σ fraction (0.04 = 4 %).
+    #[arg(long, default_value_t = 0.04)]
+    pub scatter: f64,
+    /// Output directory (created).
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
 impl SimulateBoltsArgs {
+    fn washer(&self) -> WasherConfig {
+        WasherConfig {
+            damping_scatter: self.scatter,
+            noise_rel: self.noise_rel,
+            sweep: SweepSettings {
+                f_start_hz: self.f_start_hz,
+                f_stop_hz: self.f_stop_hz,
+                n_points: self.points,
+                ..SweepSettings::default()
+            },
+            ..WasherConfig::default()
+        }
+    }
+
     /// Runs the command.
     ///
     /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch simulate bolts` is not built yet")
+    /// Bad settings, or when a file cannot be written.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        if !(2..=MAX_SWEEP_POINTS).contains(&self.points) {
+            bail!("--points {} outside 2-{MAX_SWEEP_POINTS}", self.points);
+        }
+        if self.torques.iter().any(|t| !t.is_finite() || *t < 0.0) {
+            bail!("--torques must be finite and non-negative");
+        }
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("creating {}", self.out.display()))?;
+        let camp = CalibrationCampaign {
+            washer: self.washer(),
+            seed: self.seed,
+            torques_ftlb: self.torques.clone(),
+            washers: self.washers,
+            repeats: self.repeats,
+        };
+        let mut n = 0u64;
+        let mut err: Option<anyhow::Error> = None;
+        let mut text = String::new();
+        camp.run(|s| {
+            if err.is_some() {
+                return;
+            }
+            text.clear();
+            let meta = [
+                ("bolt_id", s.washer_index.to_string()),
+                ("seq", n.to_string()),
+                ("washer", s.washer_index.to_string()),
+                ("repeat", s.repeat.to_string()),
+                ("seed", self.seed.to_string()),
+                ("torque_ftlb", s.torque_ftlb.to_string()),
+                ("true_damping_ratio", s.true_damping_ratio.to_string()),
+                ("excitation_v", camp.washer.sweep.excitation_v.to_string()),
+                ("damping_scatter", self.scatter.to_string()),
+                ("noise_rel", self.noise_rel.to_string()),
+            ];
+            write_sweep_csv(&mut text, &meta, s.sweep);
+            let name = format!(
+                "w{:02}_t{}_r{}.csv",
+                s.washer_index, s.torque_ftlb, s.repeat
+            );
+            let path = self.out.join(name);
+            if let Err(e) = std::fs::write(&path, &text) {
+                err = Some(anyhow::Error::new(e).context(format!("writing {}", path.display())));
+            }
+            n += 1;
+        })?;
+        if let Some(e) = err {
+            return Err(e);
+        }
+        writeln!(
+            out,
+            "wrote {n} sweeps ({} washers x {} torques x {} repeats, seed {}, scatter {} %, noise {} %) to {}",
+            self.washers,
+            self.torques.len(),
+            self.repeats,
+            self.seed,
+            100.0 * self.scatter,
+            100.0 * self.noise_rel,
+            self.out.display()
+        )?;
+        Ok(())
     }
+}
+
+/// Appends one sweep CSV (metadata, header, points) to `text`.
+pub fn write_sweep_csv(text: &mut String, meta: &[(&str, String)], sweep: &SweepBuffer) {
+    text.push_str(SWEEP_CSV_MAGIC);
+    text.push('\n');
+    for (k, v) in meta {
+        let _ = writeln!(text, "# {k} = {v}");
+    }
+    text.push_str(SWEEP_CSV_HEADER);
+    text.push('\n');
+    for (f, z) in sweep.freq_hz().iter().zip(sweep.z_ohm()) {
+        // `{}` prints the shortest representation that reads back to the same f64.
+        let _ = writeln!(text, "{f},{},{}", z.re, z.im);
+    }
+}
+
+/// A parsed sweep file.
+#[derive(Debug, Clone)]
+pub struct SweepFile {
+    /// `# key = value` metadata in file order.
+    pub meta: Vec<(String, String)>,
+    /// The points.
+    pub sweep: SweepBuffer,
+}
+
+impl SweepFile {
+    /// A metadata value.
+    #[must_use]
+    pub fn meta(&self, key: &str) -> Option<&str> {
+        self.meta
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// Parses sweep CSV text; `name` is used in error messages.
+///
+/// # Errors
+/// A message naming the file and line: a missing header, a wrong field count, a number that
+/// does not parse, or more than [`MAX_SWEEP_POINTS`] points.
+pub fn parse_sweep_csv(name: &str, text: &str) -> anyhow::Result<SweepFile> {
+    let mut meta = Vec::new();
+    let mut sweep = SweepBuffer::with_capacity(MAX_SWEEP_POINTS);
+    let mut header = false;
+    for (i, line) in text.lines().enumerate() {
+        let ln = i + 1;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        if let Some(c) = line.strip_prefix('#') {
+            if let Some((k, v)) = c.split_once('=') {
+                meta.push((k.trim().to_string(), v.trim().to_string()));
+            }
+            continue;
+        }
+        if !header {
+            if line != SWEEP_CSV_HEADER {
+                bail!("{name} line {ln}: expected header `{SWEEP_CSV_HEADER}`, found `{line}`");
+            }
+            header = true;
+            continue;
+        }
+        let mut it = line.split(',');
+        let mut next = |what: &str| -> anyhow::Result<f64> {
+            let s = it
+                .next()
+                .with_context(|| format!("{name} line {ln}: missing {what}"))?;
+            s.trim()
+                .parse::<f64>()
+                .with_context(|| format!("{name} line {ln}: bad {what} `{}`", s.trim()))
+        };
+        let (f, re, im) = (next("freq_hz")?, next("z_re_ohm")?, next("z_im_ohm")?);
+        if it.next().is_some() {
+            bail!("{name} line {ln}: more than 3 fields");
+        }
+        sweep
+            .push(f, re, im)
+            .map_err(|e| anyhow::anyhow!("{name} line {ln}: {e}"))?;
+    }
+    if !header {
+        bail!("{name}: no `{SWEEP_CSV_HEADER}` header");
+    }
+    Ok(SweepFile { meta, sweep })
+}
+
+/// Reads and parses one sweep file.
+///
+/// # Errors
+/// When the file cannot be read or does not parse (see [`parse_sweep_csv`]).
+pub fn read_sweep_csv(path: &Path) -> anyhow::Result<SweepFile> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    parse_sweep_csv(&path.display().to_string(), &text)
+}
+
+fn csv_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading directory {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    v.sort();
+    Ok(v)
 }
 
 /// `hubwatch calibrate`
 #[derive(Debug, Args)]
-pub struct CalibrateArgs {}
+pub struct CalibrateArgs {
+    /// Directory of sweep CSVs with `# torque_ftlb = …` metadata.
+    #[arg(long = "in")]
+    pub input: PathBuf,
+    /// Calibration file to write (TOML).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Damping estimator.
+    #[arg(long, value_enum, default_value_t = MethodArg::Rfp)]
+    pub method: MethodArg,
+    /// Bolts at or below this torque are loose: excluded from the line (the paper), ft-lb.
+    #[arg(long, default_value_t = 1.0)]
+    pub loose_max_ftlb: f64,
+    /// Band half-width in residual standard deviations.
+    #[arg(long, default_value_t = 2.5)]
+    pub band_sigmas: f64,
+    /// Widen inverse intervals by √(1 + 1/n + (T̂ − T̄)²/S_TT).
+    #[arg(long)]
+    pub widen: bool,
+}
 
 impl CalibrateArgs {
     /// Runs the command.
     ///
     /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch calibrate` is not built yet")
+    /// Unreadable or bad CSV (file and line named), a missing `torque_ftlb`, or a failed fit.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let files = csv_files(&self.input)?;
+        if files.is_empty() {
+            bail!("no .csv files in {}", self.input.display());
+        }
+        let mut est = DampingEstimator::new(EstimatorConfig {
+            method: self.method.into(),
+            ..EstimatorConfig::default()
+        });
+        let mut samples = Vec::new();
+        let mut invalid = 0usize;
+        let mut sweep_origin = String::from("no simulator metadata");
+        for (i, p) in files.iter().enumerate() {
+            let f = read_sweep_csv(p)?;
+            if i == 0 && f.meta("seed").is_some() {
+                let m = |k| f.meta(k).unwrap_or("?");
+                sweep_origin = format!(
+                    "simulated, seed {}, damping scatter {}, noise {}",
+                    m("seed"),
+                    m("damping_scatter"),
+                    m("noise_rel")
+                );
+            }
+            let t: f64 = f
+                .meta("torque_ftlb")
+                .with_context(|| format!("{}: no `# torque_ftlb = …` line", p.display()))?
+                .parse()
+                .with_context(|| format!("{}: bad torque_ftlb", p.display()))?;
+            match est.estimate(f.sweep.freq_hz(), f.sweep.z_ohm()) {
+                Ok(e) => samples.push(CalibrationSample {
+                    torque_ftlb: t,
+                    damping_ratio: e.damping_ratio,
+                    resonant_peak_s: e.resonant_peak_s,
+                    c0_f: e.c0_f,
+                }),
+                Err(e) => {
+                    invalid += 1;
+                    writeln!(out, "skipped {}: {e}", p.display())?;
+                }
+            }
+        }
+        let opt = FitOptions {
+            loose_max_ftlb: self.loose_max_ftlb,
+            band_sigmas: self.band_sigmas,
+            widen_prediction: self.widen,
+            ..FitOptions::default()
+        };
+        let cal = Calibration::fit(&samples, opt).context("fitting the calibration")?;
+        let method = match self.method {
+            MethodArg::Rfp => "rfp",
+            MethodArg::HalfPower => "half-power",
+        };
+        let mut text = format!(
+            "# hubwatch bolt calibration: damping ratio = a + b * torque (ft-lb), fitted by\n\
+             # `hubwatch calibrate --in {} --method {method}` on {} sweeps ({} invalid skipped);\n\
+             # sweeps: {}.\n",
+            self.input.display(),
+            files.len(),
+            invalid,
+            sweep_origin
+        );
+        text.push_str(&cal.to_toml().context("serialising the calibration")?);
+        std::fs::write(&self.out, text)
+            .with_context(|| format!("writing {}", self.out.display()))?;
+        writeln!(out, "{}", describe_calibration(&cal))?;
+        writeln!(out, "wrote {}", self.out.display())?;
+        Ok(())
+    }
+}
+
+/// One-paragraph summary of a calibration.
+#[must_use]
+pub fn describe_calibration(c: &Calibration) -> String {
+    let half = c.band_halfwidth() / c.damping_per_ftlb;
+    let at2 = c.inverse(0.02);
+    format!(
+        "calibration: zeta = {:.4} % + {:.5} %/ft-lb * T, s = {:.4} % (s/b = {:.2} ft-lb), n = {}, T {}-{} ft-lb\n\
+         band +-{} s = +-{:.2} ft-lb; 2 % damping reads {:.1} ft-lb ({:.1}-{:.1}); worst loose bolt {:.3} % (paper check: < 1.25 %)",
+        100.0 * c.damping_intercept,
+        100.0 * c.damping_per_ftlb,
+        100.0 * c.residual_std,
+        c.residual_std / c.damping_per_ftlb,
+        c.n_points,
+        c.torque_min_ftlb,
+        c.torque_max_ftlb,
+        c.band_sigmas,
+        half,
+        at2.torque_ftlb,
+        at2.lo_ftlb,
+        at2.hi_ftlb,
+        100.0 * c.loose_damping_max
+    )
+}
+
+/// Loads a calibration file, or the shipped default when `path` is `None`.
+///
+/// # Errors
+/// Unreadable or invalid file.
+pub fn load_calibration(path: Option<&Path>) -> anyhow::Result<Calibration> {
+    match path {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            Calibration::from_toml(&text).with_context(|| format!("parsing {}", p.display()))
+        }
+        None => Calibration::default_shipped().context("the shipped calibration/default.toml"),
     }
 }
 
 /// `hubwatch classify`
 #[derive(Debug, Args)]
-pub struct ClassifyArgs {}
+pub struct ClassifyArgs {
+    /// Calibration file (default: the shipped calibration/default.toml).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Damping estimator.
+    #[arg(long, value_enum, default_value_t = MethodArg::Rfp)]
+    pub method: MethodArg,
+    /// Red below this torque, ft-lb.
+    #[arg(long, default_value_t = 6.0)]
+    pub red_below_ftlb: f64,
+    /// Green above this torque, ft-lb.
+    #[arg(long, default_value_t = 14.0)]
+    pub green_above_ftlb: f64,
+    /// Sweep CSV files.
+    #[arg(required = true)]
+    pub sweeps: Vec<PathBuf>,
+}
 
 impl ClassifyArgs {
     /// Runs the command.
     ///
     /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch classify` is not built yet")
+    /// Unreadable calibration or sweep files, bad CSV (file and line named), bad thresholds.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let cal = load_calibration(self.calibration.as_deref())?;
+        let cfg = ClassifierConfig {
+            thresholds: crate::bolts::Thresholds {
+                red_below_ftlb: self.red_below_ftlb,
+                green_above_ftlb: self.green_above_ftlb,
+            },
+            estimator: EstimatorConfig {
+                method: self.method.into(),
+                ..EstimatorConfig::default()
+            },
+            max_bolts: 4096,
+            ..ClassifierConfig::default()
+        };
+        let mut clf = BoltClassifier::new(cfg, cal)?;
+        writeln!(
+            out,
+            "{:<28} {:>5} {:>8} {:>8} {:>7} {:>15} {:>9} {:>6}  reason",
+            "file", "bolt", "status", "nominal", "T ft-lb", "interval", "zeta %", "DI"
+        )?;
+        for p in &self.sweeps {
+            let f = read_sweep_csv(p)?;
+            let bolt_id = f.meta("bolt_id").and_then(|v| v.parse().ok()).unwrap_or(0);
+            let r = clf.classify(bolt_id, f.sweep.freq_hz(), f.sweep.z_ohm());
+            let name = p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            let reason = r
+                .invalid
+                .map_or_else(|| "ok".to_string(), |e| e.to_string());
+            writeln!(
+                out,
+                "{:<28} {:>5} {:>8} {:>8} {:>7.2} {:>7.2}-{:<7.2} {:>9.4} {:>6.3}  {}{}",
+                name,
+                bolt_id,
+                r.status.to_string(),
+                r.nominal.to_string(),
+                r.torque_ftlb,
+                r.torque_lo_ftlb,
+                r.torque_hi_ftlb,
+                100.0 * r.damping_ratio,
+                r.damage_index,
+                reason,
+                if r.extrapolated {
+                    " (extrapolated)"
+                } else {
+                    ""
+                }
+            )?;
+        }
+        Ok(())
     }
 }
 
-/// `hubwatch eval bolts`
-#[derive(Debug, Args)]
-pub struct EvalBoltsArgs {}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-impl EvalBoltsArgs {
-    /// Runs the command.
-    ///
-    /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch eval bolts` is not built yet")
+    #[test]
+    fn csv_round_trip_and_errors() {
+        let mut buf = SweepBuffer::with_capacity(8);
+        buf.push(40000.0, 1.5, -2.25e3).unwrap();
+        buf.push(40025.0, 0.1 + 0.2, -1.0 / 3.0).unwrap();
+        let mut text = String::new();
+        write_sweep_csv(&mut text, &[("torque_ftlb", "12.5".into())], &buf);
+        let f = parse_sweep_csv("x.csv", &text).unwrap();
+        assert_eq!(f.meta("torque_ftlb"), Some("12.5"));
+        assert_eq!(f.sweep.freq_hz(), buf.freq_hz());
+        assert_eq!(f.sweep.z_ohm(), buf.z_ohm());
+        let bad = text.replace("40025,", "40025,abc,");
+        let e = format!("{:#}", parse_sweep_csv("x.csv", &bad).unwrap_err());
+        assert!(e.contains("x.csv line 5"), "{e}");
+        let e = format!("{:#}", parse_sweep_csv("y.csv", "1,2,3\n").unwrap_err());
+        assert!(e.contains("y.csv line 1: expected header"), "{e}");
+        let e = format!(
+            "{:#}",
+            parse_sweep_csv("z.csv", "freq_hz,z_re_ohm,z_im_ohm\n1,2\n").unwrap_err()
+        );
+        assert!(e.contains("z.csv line 2: missing z_im_ohm"), "{e}");
     }
 }
