@@ -154,7 +154,9 @@ pub struct HubConfig {
 
 impl Default for HubConfig {
     fn default() -> Self {
-        HubConfig { bolt_ids: vec![1, 4, 6, 9, 12, 14] }
+        HubConfig {
+            bolt_ids: vec![1, 4, 6, 9, 12, 14],
+        }
     }
 }
 
@@ -173,6 +175,9 @@ pub struct BoltsConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
+    /// The truth beam and its excitation (its `rate_hz` is replaced by `stream.accel_rate_hz`
+    /// in the live set).
+    pub tip: crate::sim::tip::TipSimConfig,
     /// The hub scenario: torque events, sweep cadence, washer population.
     pub bolts: crate::sim::bolts::hub::HubScenarioConfig,
 }
@@ -420,11 +425,20 @@ impl Config {
             return Err(invalid("hub.bolt_ids", "an id is listed twice"));
         }
         let sc = &self.sim.bolts;
-        range("sim.bolts.sweep_period_s", sc.sweep_period_s, 0.05, 60.0, "s")?;
+        range(
+            "sim.bolts.sweep_period_s",
+            sc.sweep_period_s,
+            0.05,
+            60.0,
+            "s",
+        )?;
         if let Some(e) = sc.events.iter().find(|e| !h.bolt_ids.contains(&e.bolt_id)) {
             return Err(invalid(
                 "sim.bolts.events",
-                format!("an event names bolt {}, which is not in hub.bolt_ids", e.bolt_id),
+                format!(
+                    "an event names bolt {}, which is not in hub.bolt_ids",
+                    e.bolt_id
+                ),
             ));
         }
         let v = &self.supervisor;

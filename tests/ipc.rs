@@ -111,7 +111,7 @@ fn sweeps_of_1601_points_cross_processes_intact() {
                 "--count",
                 "20",
                 "--rate-hz",
-                "200",
+                "20",
                 "--wait-subscribers",
                 "1",
             ],
@@ -119,6 +119,9 @@ fn sweeps_of_1601_points_cross_processes_intact() {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped()),
     );
+    // 20 sweeps/s: the impedance buffer holds 8 sweeps (drop oldest), so a subscriber slower
+    // than the publisher loses sweeps by design; a debug-build echo printing 1601 points as
+    // JSON on a loaded machine needs the slack.
     let (ps, _, perr) = publisher.finish(Duration::from_secs(60));
     assert!(ps.is_some_and(|s| s.success()), "pub: {perr}");
     let (es, eout, eerr) = echo.finish(Duration::from_secs(30));

@@ -2,5 +2,9 @@
 //! `hubwatch::services::classifier`).
 
 fn main() -> std::process::ExitCode {
-    hubwatch::services::service_main("hubwatch-classifier", "classifier", hubwatch::services::classifier::run)
+    hubwatch::services::service_main(
+        "hubwatch-classifier",
+        "classifier",
+        hubwatch::services::classifier::run,
+    )
 }

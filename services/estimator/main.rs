@@ -2,5 +2,9 @@
 //! `hubwatch::services::estimator`).
 
 fn main() -> std::process::ExitCode {
-    hubwatch::services::service_main("hubwatch-estimator", "estimator", hubwatch::services::estimator::run)
+    hubwatch::services::service_main(
+        "hubwatch-estimator",
+        "estimator",
+        hubwatch::services::estimator::run,
+    )
 }

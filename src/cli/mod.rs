@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand};
 pub mod bolts;
 pub mod ipc;
 pub mod publish;
+pub mod set;
 pub mod tip;
 
 /// hubwatch: real-time blade tip-deflection and hub-bolt monitoring over iceoryx2.
@@ -26,6 +27,10 @@ pub struct Cli {
 /// All subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Start, supervise and stop the process set (the main job).
+    Up(set::UpArgs),
+    /// Show a running set's processes, from their heartbeats.
+    Status(set::StatusArgs),
     /// Print the message contract: services, type names, sizes, alignments, QoS.
     Contract(ipc::ContractArgs),
     /// Show or check the configuration.
@@ -80,6 +85,8 @@ pub enum EvalCommand {
 /// Whatever the subcommand reports: bad files, bad configuration, transport failures.
 pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
     match &cli.command {
+        Command::Up(a) => a.run(out),
+        Command::Status(a) => a.run(out),
         Command::Contract(a) => a.run(out),
         Command::Config(c) => c.run(out),
         Command::Echo(a) => a.run(out),

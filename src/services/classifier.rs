@@ -58,24 +58,39 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let cfg = &env.cfg;
     let cal = match &cfg.bolts.calibration_file {
         Some(f) => {
-            let text = std::fs::read_to_string(f).with_context(|| format!("reading calibration {f}"))?;
+            let text =
+                std::fs::read_to_string(f).with_context(|| format!("reading calibration {f}"))?;
             Calibration::from_toml(&text).with_context(|| format!("calibration {f}"))?
         }
         None => Calibration::default_shipped().context("the shipped calibration")?,
     };
-    let mut clf = BoltClassifier::new(cfg.bolts.classifier, cal).context("classifier configuration")?;
+    let mut clf =
+        BoltClassifier::new(cfg.bolts.classifier, cal).context("classifier configuration")?;
     let node = create_node(&cfg.global.prefix, &env.name)?;
     let blocking = env.wait.needs_notification();
     let mut bolts = Vec::with_capacity(cfg.hub.bolt_ids.len());
-    let mut subs: Vec<SliceSubscriber<ImpedancePoint, SweepHeader>> = Vec::with_capacity(bolts.capacity());
+    let mut subs: Vec<SliceSubscriber<ImpedancePoint, SweepHeader>> =
+        Vec::with_capacity(bolts.capacity());
     for &id in &cfg.hub.bolt_ids {
-        subs.push(SliceSubscriber::open(&node, &service::impedance(id), &Qos::impedance(), blocking)?);
-        bolts.push(Bolt { id, check: SeqCheck::default(), shown: u32::MAX });
+        subs.push(SliceSubscriber::open(
+            &node,
+            &service::impedance(id),
+            &Qos::impedance(),
+            blocking,
+        )?);
+        bolts.push(Bolt {
+            id,
+            check: SeqCheck::default(),
+            shown: u32::MAX,
+        });
     }
     let out = Publisher::<BoltStatus>::open(&node, service::BOLTS, &Qos::latest())?;
     let mut hb = Heartbeat::open(&node, &env.name, Role::Classifier, env.restarts)?;
     hb.publish()?;
-    eprintln!("{}: classifying bolts {:?}, wait {}", env.name, cfg.hub.bolt_ids, env.wait);
+    eprintln!(
+        "{}: classifying bolts {:?}, wait {}",
+        env.name, cfg.hub.bolt_ids, env.wait
+    );
 
     let max = service::MAX_SWEEP_POINTS;
     let mut freq: Vec<f64> = Vec::with_capacity(max);
@@ -83,7 +98,8 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let mut seq_out = 0u64;
     let mut last_rx = now_ns();
     // A sweep arrives every sweep period per bolt; stale after a few periods without any.
-    let stale_ns = ((cfg.sim.bolts.sweep_period_s * 4.0).max(cfg.stream.stale_after_s) * 1e9) as u64;
+    let stale_ns =
+        ((cfg.sim.bolts.sweep_period_s * 4.0).max(cfg.stream.stale_after_s) * 1e9) as u64;
     let mut inputs = Inputs::new();
     for sub in &subs {
         inputs = inputs.with_slices(sub);
@@ -139,7 +155,11 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
                     msg.reason = code;
                 } else if len > max {
                     msg.status = bolt_status::INVALID;
-                    msg.reason = InvalidReason::OversizedSweep { n: len, capacity: max }.code();
+                    msg.reason = InvalidReason::OversizedSweep {
+                        n: len,
+                        capacity: max,
+                    }
+                    .code();
                 } else {
                     let r = clf.classify(b.id, &freq, &z);
                     msg.status = r.status.code();
@@ -159,7 +179,11 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
                 hb.counters.published += 1;
                 hb.record_latency(msg.t_est_ns.saturating_sub(h.t_acq_ns));
                 if msg.status != b.shown && msg.status != bolt_status::INVALID {
-                    let old = if b.shown == u32::MAX { "none" } else { bolt_status::name(b.shown) };
+                    let old = if b.shown == u32::MAX {
+                        "none"
+                    } else {
+                        bolt_status::name(b.shown)
+                    };
                     eprintln!(
                         "{}: bolt {} {} → {} (torque {:.1} ft-lb, interval {:.1}–{:.1}, damping {:.3} %)",
                         env.name,
@@ -179,7 +203,11 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     })?;
     eprintln!(
         "{}: stopping; {} sweeps, {} published, {} invalid, {} lost",
-        env.name, hb.counters.received, hb.counters.published, hb.counters.invalid, hb.counters.dropped
+        env.name,
+        hb.counters.received,
+        hb.counters.published,
+        hb.counters.invalid,
+        hb.counters.dropped
     );
     Ok(())
 }

@@ -23,12 +23,16 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let cfg = &env.cfg;
     let (rate, buf) = (cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
     // The live set runs at the stream rate whatever `[tip] rate_hz` says (that is for offline use).
-    let fcfg = kalman::TipFilterConfig { rate_hz: rate, ..cfg.tip.clone() };
+    let fcfg = kalman::TipFilterConfig {
+        rate_hz: rate,
+        ..cfg.tip.clone()
+    };
     let mut filter = kalman::build(&fcfg).context("designing the tip filter")?;
     let node = create_node(&cfg.global.prefix, &env.name)?;
     let accel_name = service::accel(cfg.stream.sensor_id);
     let blocking = env.wait.needs_notification();
-    let sub = Subscriber::<AccelSample>::open(&node, &accel_name, &Qos::accel(rate, buf), blocking)?;
+    let sub =
+        Subscriber::<AccelSample>::open(&node, &accel_name, &Qos::accel(rate, buf), blocking)?;
     let tip = Publisher::<contract::TipEstimate>::open(&node, service::TIP, &Qos::tip(rate, buf))?;
     let mut hb = Heartbeat::open(&node, &env.name, Role::Estimator, env.restarts)?;
     hb.publish()?;
@@ -49,7 +53,11 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
         if wake == Wake::Tick {
             let stale = now_ns().saturating_sub(last_rx) > stale_ns;
             if stale != hb.stale {
-                eprintln!("{}: input {accel_name} {}", env.name, if stale { "stale" } else { "back" });
+                eprintln!(
+                    "{}: input {accel_name} {}",
+                    env.name,
+                    if stale { "stale" } else { "back" }
+                );
             }
             hb.stale = stale;
             hb.publish()?;

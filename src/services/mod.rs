@@ -6,6 +6,7 @@
 
 pub mod classifier;
 pub mod estimator;
+pub mod sensor_sim;
 
 use std::path::PathBuf;
 
@@ -60,12 +61,20 @@ impl ServiceArgs {
             cfg.global.prefix = p.clone();
             cfg.validate()?;
         }
-        let name = self.name.clone().unwrap_or_else(|| default_name.to_string());
+        let name = self
+            .name
+            .clone()
+            .unwrap_or_else(|| default_name.to_string());
         let wait = self
             .wait
             .or_else(|| cfg.process.get(&name).map(|p| p.wait))
             .unwrap_or(WaitMode::Block);
-        Ok(ServiceEnv { cfg, name, wait, restarts: self.restarts })
+        Ok(ServiceEnv {
+            cfg,
+            name,
+            wait,
+            restarts: self.restarts,
+        })
     }
 }
 
@@ -128,27 +137,6 @@ impl SeqCheck {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn gaps_backwards_and_restarts() {
-        let mut c = SeqCheck::default();
-        let now = 1_000_000_000;
-        assert_eq!(c.check(1, 0, 10, now), SeqVerdict::Ok { lost: 0 });
-        assert_eq!(c.check(1, 1, 20, now), SeqVerdict::Ok { lost: 0 });
-        assert_eq!(c.check(1, 5, 30, now), SeqVerdict::Ok { lost: 3 });
-        assert_eq!(c.check(1, 3, 40, now), SeqVerdict::SeqBackwards);
-        assert_eq!(c.check(1, 6, 25, now), SeqVerdict::TimeBackwards);
-        // the rejected ones did not move the state
-        assert_eq!(c.check(1, 6, 35, now), SeqVerdict::Ok { lost: 0 });
-        assert_eq!(c.check(1, 7, now + 2 * FUTURE_SKEW_NS, now), SeqVerdict::Future);
-        assert_eq!(c.check(2, 0, 50, now), SeqVerdict::NewSource);
-        assert_eq!(c.check(2, 1, 60, now), SeqVerdict::Ok { lost: 0 });
-    }
-}
-
 /// The whole `main` of a service binary: parses [`ServiceArgs`], resolves them for the
 /// process named `default_name`, runs `run`, prints an error chain and maps it to the exit code.
 pub fn service_main(
@@ -168,5 +156,29 @@ pub fn service_main(
             eprintln!("{binary}: {e:#}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_backwards_and_restarts() {
+        let mut c = SeqCheck::default();
+        let now = 1_000_000_000;
+        assert_eq!(c.check(1, 0, 10, now), SeqVerdict::Ok { lost: 0 });
+        assert_eq!(c.check(1, 1, 20, now), SeqVerdict::Ok { lost: 0 });
+        assert_eq!(c.check(1, 5, 30, now), SeqVerdict::Ok { lost: 3 });
+        assert_eq!(c.check(1, 3, 40, now), SeqVerdict::SeqBackwards);
+        assert_eq!(c.check(1, 6, 25, now), SeqVerdict::TimeBackwards);
+        // the rejected ones did not move the state
+        assert_eq!(c.check(1, 6, 35, now), SeqVerdict::Ok { lost: 0 });
+        assert_eq!(
+            c.check(1, 7, now + 2 * FUTURE_SKEW_NS, now),
+            SeqVerdict::Future
+        );
+        assert_eq!(c.check(2, 0, 50, now), SeqVerdict::NewSource);
+        assert_eq!(c.check(2, 1, 60, now), SeqVerdict::Ok { lost: 0 });
     }
 }

@@ -131,9 +131,8 @@ fn run(
             return Ok(("duration".into(), t0));
         }
         // Exits and restarts.
-        for i in 0..procs.len() {
-            if let Some(status) = procs[i].poll_exit() {
-                let p = &mut procs[i];
+        for p in procs.iter_mut() {
+            if let Some(status) = p.poll_exit() {
                 match p.after_exit(&status, sup, now) {
                     Ok(Some(delay)) => writeln!(
                         out,
@@ -162,11 +161,11 @@ fn run(
                     }
                 }
             }
-            if let State::Backoff(due) = procs[i].state
+            if let State::Backoff(due) = p.state
                 && now >= due
             {
-                procs[i].restarts += 1;
-                procs[i].spawn(config_path, prefix, now)?;
+                p.restarts += 1;
+                p.spawn(config_path, prefix, now)?;
             }
         }
         // Starts in dependency order, and readiness.

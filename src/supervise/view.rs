@@ -288,3 +288,61 @@ pub fn summary_text(s: &Summary) -> String {
     }
     o
 }
+
+/// `hubwatch status`: the processes as their heartbeats describe them, with the tip and bolts.
+pub fn heartbeat_text(mon: &Monitor, prefix: &str) -> String {
+    let mut o = String::new();
+    if mon.procs.is_empty() {
+        let _ = writeln!(o, "prefix {prefix}: no heartbeats received");
+        return o;
+    }
+    let _ = writeln!(
+        o,
+        "prefix {prefix}:\n  {:<14} {:<11} {:>7} {:>4} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9} {:>9}",
+        "process",
+        "role",
+        "pid",
+        "rst",
+        "rx Hz",
+        "tx Hz",
+        "dropped",
+        "invalid",
+        "p50",
+        "p99",
+        "max"
+    );
+    for (name, v) in &mon.procs {
+        let s = v.last;
+        let _ = writeln!(
+            o,
+            "  {:<14} {:<11} {:>7} {:>4} {:>9.1} {:>9.1} {:>9} {:>7} {:>9} {:>9} {:>9}{}",
+            name,
+            crate::contract::Role::from_u32(s.role).as_str(),
+            s.pid,
+            s.restarts,
+            v.rx_hz,
+            v.tx_hz,
+            s.dropped,
+            s.invalid,
+            fmt_ns(s.latency_p50_ns),
+            fmt_ns(s.latency_p99_ns),
+            fmt_ns(s.latency_max_ns),
+            if s.flags & STATS_FLAG_STALE != 0 {
+                "  (input stale)"
+            } else {
+                ""
+            }
+        );
+    }
+    for (id, b) in &mon.bolts_view {
+        let _ = writeln!(
+            o,
+            "  bolt {id:>3}: {} torque {:5.1} ft-lb [{:5.1}, {:5.1}]",
+            light(b.last.status),
+            b.last.torque_ftlb,
+            b.last.torque_lo_ftlb,
+            b.last.torque_hi_ftlb
+        );
+    }
+    o
+}

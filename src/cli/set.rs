@@ -1,0 +1,93 @@
+//! The process-set subcommands: `up` (the main job) and `status` (a running set, from another
+//! terminal).
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Args;
+
+use super::ipc::SetArgs;
+use crate::latency::now_ns;
+use crate::supervise::monitor::Monitor;
+use crate::supervise::{self, UpOptions};
+use crate::transport::{self, TransportError, create_node};
+
+/// `hubwatch up`
+#[derive(Debug, Args)]
+pub struct UpArgs {
+    /// Stop after this many seconds (default: run until Ctrl-C).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Do not start this process (an external publisher provides its services); repeatable.
+    #[arg(long, value_name = "PROCESS")]
+    pub without: Vec<String>,
+    /// Also write the final summary as JSON to this file.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    #[command(flatten)]
+    set: SetArgs,
+}
+
+impl UpArgs {
+    /// Runs the set.
+    ///
+    /// # Errors
+    /// A bad configuration, a busy prefix, a process that cannot start or become ready.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let cfg = self.set.load()?;
+        if let Some(d) = self.duration
+            && !(d > 0.0 && d.is_finite())
+        {
+            anyhow::bail!("--duration {d}: give a positive number of seconds");
+        }
+        let opts = UpOptions {
+            duration_s: self.duration,
+            without: self.without.clone(),
+            summary_json: self.summary_json.clone(),
+            tty: std::io::stdout().is_terminal(),
+        };
+        supervise::up(&cfg, &opts, out)?;
+        Ok(())
+    }
+}
+
+/// `hubwatch status`
+#[derive(Debug, Args)]
+pub struct StatusArgs {
+    /// Listen this long before printing, s (heartbeats come at ~10 Hz).
+    #[arg(long, default_value_t = 1.0)]
+    pub seconds: f64,
+    #[command(flatten)]
+    set: SetArgs,
+}
+
+impl StatusArgs {
+    /// Prints the state of a running set from its heartbeats.
+    ///
+    /// # Errors
+    /// No set runs with this prefix, or transport failures.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let cfg = self.set.load()?;
+        let prefix = &cfg.global.prefix;
+        let node = create_node(prefix, &format!("status-{}", std::process::id()))?;
+        let mut mon = match Monitor::attach(&node) {
+            Ok(m) => m,
+            Err(TransportError::NotFound { .. }) => {
+                anyhow::bail!("no hubwatch set is running with prefix {prefix}")
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let end = now_ns() + (self.seconds.clamp(0.1, 60.0) * 1e9) as u64;
+        while now_ns() < end {
+            if transport::stop_requested(&node) {
+                break;
+            }
+            mon.poll()?;
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        mon.poll()?;
+        write!(out, "{}", supervise::view::heartbeat_text(&mon, prefix))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,247 @@
+//! `hubwatch-sensor-sim`: the simulated sensors of one hub.
+//!
+//! The main thread is the accelerometer: it paces `AccelSample`s (and the matching `TipTruth`)
+//! on absolute deadlines t₀ + k/rate, so the mean rate is exact and jitter is measured (the
+//! lateness of each sample against its deadline goes into the heartbeat's latency) rather than
+//! accumulated. A second thread, with its own node, is the impedance analyser: it sweeps each
+//! bolt of the hub scenario on its cadence (staggered across bolts) and publishes the sweep
+//! and the `BoltTruth`. Sweeps take far longer to compute than a sample period, so keeping them
+//! off the pacing thread keeps the accelerometer on time.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use anyhow::Context;
+
+use super::ServiceEnv;
+use crate::contract::*;
+use crate::impedance::SweepBuffer;
+use crate::latency::heartbeat::HEARTBEAT_PERIOD;
+use crate::latency::{Heartbeat, now_ns};
+use crate::sim::bolts::hub::{HubScenario, HubScenarioConfig};
+use crate::sim::tip::{TipSimConfig, TipSimulator};
+use crate::transport::{self, Publisher, SlicePublisher, WaitMode, create_node};
+
+/// How often the pacing loop asks whether a signal arrived: every 5 ms of samples.
+const SIGNAL_POLL_NS: u64 = 5_000_000;
+/// A hybrid pacer sleeps until this long before the deadline, then spins.
+const HYBRID_LEAD_NS: u64 = 60_000;
+
+/// Sleeps with `clock_nanosleep(TIMER_ABSTIME)` until `deadline_ns` of CLOCK_MONOTONIC.
+fn sleep_until(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME. An
+    // early return (EINTR on a signal) only makes this wait shorter, which the caller handles.
+    unsafe {
+        libc::clock_nanosleep(
+            libc::CLOCK_MONOTONIC,
+            libc::TIMER_ABSTIME,
+            &ts,
+            std::ptr::null_mut(),
+        );
+    }
+}
+
+/// Waits until `deadline_ns` in the given mode.
+fn pace(mode: WaitMode, deadline_ns: u64) {
+    match mode {
+        WaitMode::Block => sleep_until(deadline_ns),
+        WaitMode::Hybrid => sleep_until(deadline_ns.saturating_sub(HYBRID_LEAD_NS)),
+        WaitMode::Spin => {}
+    }
+    while now_ns() < deadline_ns {
+        std::hint::spin_loop();
+    }
+}
+
+/// Runs the simulator until SIGINT/SIGTERM.
+///
+/// # Errors
+/// A bad simulator configuration, or transport failures (in either thread).
+pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
+    let cfg = &env.cfg;
+    let (rate, buf) = (cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
+    let tip_cfg = TipSimConfig {
+        rate_hz: rate,
+        ..cfg.sim.tip.clone()
+    };
+    let mut sim = TipSimulator::new(&tip_cfg).context("building the truth beam")?;
+    let scenario_cfg = HubScenarioConfig {
+        bolt_ids: cfg.hub.bolt_ids.clone(),
+        ..cfg.sim.bolts.clone()
+    };
+    let scenario = HubScenario::new(scenario_cfg).context("building the hub scenario")?;
+
+    let node = create_node(&cfg.global.prefix, &env.name)?;
+    let sensor_id = cfg.stream.sensor_id;
+    let accel =
+        Publisher::<AccelSample>::open(&node, &service::accel(sensor_id), &Qos::accel(rate, buf))?;
+    let truth = Publisher::<TipTruth>::open(&node, service::TRUTH_TIP, &Qos::tip(rate, buf))?;
+    let mut hb = Heartbeat::open(&node, &env.name, Role::SensorSim, env.restarts)?;
+
+    let sweeps_sent = Arc::new(AtomicU64::new(0));
+    let sweeper = {
+        let cfg = cfg.clone();
+        let name = format!("{}-sweeps", env.name);
+        let sent = Arc::clone(&sweeps_sent);
+        std::thread::Builder::new()
+            .name("sweeps".into())
+            .spawn(move || sweep_loop(&cfg, &name, scenario, &sent))
+            .context("starting the sweep thread")?
+    };
+    hb.publish()?;
+    eprintln!(
+        "{}: {} on {} at {rate} Hz (truth σ_v {:.3} m/s²), sweeping bolts {:?} every {} s, wait {}",
+        env.name,
+        tip_cfg.excitation,
+        tip_cfg.preset,
+        sim.sigma_v_mps2(),
+        cfg.hub.bolt_ids,
+        cfg.sim.bolts.sweep_period_s,
+        env.wait
+    );
+
+    let period_ns = 1e9 / rate;
+    let t0 = now_ns() + 1_000_000;
+    let mut next_beat = t0 + HEARTBEAT_PERIOD.as_nanos() as u64;
+    let mut next_poll = t0;
+    let mut accel_sent = 0u64;
+    let mut k = 0u64;
+    let result = loop {
+        let deadline = t0 + (k as f64 * period_ns) as u64;
+        pace(env.wait, deadline);
+        let t_acq_ns = now_ns();
+        let s = sim.next_sample();
+        if let Err(e) = accel.send(AccelSample {
+            seq: k,
+            t_acq_ns,
+            accel_mps2: s.accel_mps2,
+            sensor_id,
+            flags: 0,
+        }) {
+            break Err(e.into());
+        }
+        if let Err(e) = truth.send(TipTruth {
+            seq: k,
+            t_acq_ns,
+            deflection_m: s.deflection_m,
+            force_n: s.force_n,
+        }) {
+            break Err(e.into());
+        }
+        accel_sent += 1;
+        hb.record_latency(t_acq_ns - deadline);
+        k += 1;
+        if t_acq_ns >= next_beat {
+            next_beat += HEARTBEAT_PERIOD.as_nanos() as u64;
+            hb.counters.published = accel_sent + sweeps_sent.load(Ordering::Relaxed);
+            if let Err(e) = hb.publish() {
+                break Err(e.into());
+            }
+        }
+        if t_acq_ns >= next_poll {
+            next_poll = t_acq_ns + SIGNAL_POLL_NS;
+            if transport::stop_requested(&node) {
+                break Ok(());
+            }
+            if sweeper.is_finished() {
+                break Err(anyhow::anyhow!("the sweep thread stopped"));
+            }
+        }
+    };
+    // Make sure the sweep thread sees the stop, then collect its verdict.
+    transport::signal::note_termination();
+    let swept = match sweeper.join() {
+        Ok(r) => r,
+        Err(_) => Err(anyhow::anyhow!("the sweep thread panicked")),
+    };
+    eprintln!(
+        "{}: stopping; {accel_sent} samples, {} sweeps; pacing lateness p50 {} ns p99 {} ns max {} ns",
+        env.name,
+        sweeps_sent.load(Ordering::Relaxed),
+        hb.total.quantile_ns(0.5),
+        hb.total.quantile_ns(0.99),
+        hb.total.percentiles().max_ns
+    );
+    result.and(swept)
+}
+
+/// The impedance analyser: one sweep per bolt per period, staggered across the bolts.
+fn sweep_loop(
+    cfg: &crate::config::Config,
+    name: &str,
+    mut scenario: HubScenario,
+    sent: &AtomicU64,
+) -> anyhow::Result<()> {
+    let node = create_node(&cfg.global.prefix, name)?;
+    let ids = cfg.hub.bolt_ids.clone();
+    let mut pubs = Vec::with_capacity(ids.len());
+    for &id in &ids {
+        pubs.push(SlicePublisher::<ImpedancePoint, SweepHeader>::open(
+            &node,
+            &service::impedance(id),
+            &Qos::impedance(),
+            service::MAX_SWEEP_POINTS,
+        )?);
+    }
+    let truth = Publisher::<BoltTruth>::open(&node, service::TRUTH_BOLTS, &Qos::latest())?;
+    let settings = cfg.sim.bolts.washer.sweep;
+    let mut buf = SweepBuffer::with_capacity(service::MAX_SWEEP_POINTS);
+    let slot_ns = (cfg.sim.bolts.sweep_period_s * 1e9 / ids.len() as f64) as u64;
+    let t0 = now_ns();
+    let mut seqs = vec![0u64; ids.len()];
+    let mut slot = 0u64;
+    loop {
+        let due = t0 + slot * slot_ns;
+        while now_ns() < due {
+            if transport::stop_latched() {
+                return Ok(());
+            }
+            let left = due.saturating_sub(now_ns());
+            if node
+                .wait(Duration::from_nanos(left.min(20_000_000)))
+                .is_err()
+            {
+                transport::signal::note_termination();
+                return Ok(());
+            }
+        }
+        let i = (slot % ids.len() as u64) as usize;
+        slot += 1;
+        let t_s = (now_ns() - t0) as f64 * 1e-9;
+        let truth_sample = scenario
+            .sweep_into(ids[i], t_s, &mut buf)
+            .context("simulating a sweep")?;
+        let (f, z) = (buf.freq_hz(), buf.z_ohm());
+        let t_acq_ns = now_ns();
+        let header = SweepHeader {
+            seq: seqs[i],
+            t_acq_ns,
+            bolt_id: ids[i],
+            n_points: f.len() as u32,
+            f_start_hz: settings.f_start_hz,
+            f_stop_hz: settings.f_stop_hz,
+            excitation_v: settings.excitation_v,
+            flags: 0,
+            _reserved: 0,
+        };
+        pubs[i].send_with(header, f.len(), |k| ImpedancePoint {
+            freq_hz: f[k],
+            z_re_ohm: z[k].re,
+            z_im_ohm: z[k].im,
+        })?;
+        truth.send(BoltTruth {
+            seq: seqs[i],
+            t_acq_ns,
+            bolt_id: ids[i],
+            _reserved: 0,
+            torque_ftlb: truth_sample.torque_ftlb,
+        })?;
+        seqs[i] += 1;
+        sent.fetch_add(1, Ordering::Relaxed);
+    }
+}
