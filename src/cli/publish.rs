@@ -9,7 +9,9 @@ use clap::{Args, Subcommand, ValueEnum};
 
 use super::ipc::SetArgs;
 use crate::contract::*;
+use crate::impedance::SweepBuffer;
 use crate::latency::now_ns;
+use crate::sim::bolts::WasherSim;
 use crate::transport::{self, Publisher, SlicePublisher, create_node};
 
 /// `hubwatch pub …`
@@ -17,7 +19,7 @@ use crate::transport::{self, Publisher, SlicePublisher, create_node};
 pub enum PubCommand {
     /// Publish `AccelSample`s (a 5 Hz sine of 1 m/s² unless a fault is asked for).
     Accel(PubAccelArgs),
-    /// Publish impedance sweeps (a single resonance at 50 kHz).
+    /// Publish impedance sweeps of the simulated smart washer (nominal washer, given torque).
     Sweep(PubSweepArgs),
 }
 
@@ -76,9 +78,12 @@ pub struct PubSweepArgs {
     /// Bolt id (service hubwatch/impedance/<id>).
     #[arg(long, default_value_t = 4)]
     pub bolt: u32,
-    /// Points per sweep (1–1601; a fault may send other sizes).
+    /// Points per sweep (2–4096; more than 1601 is an oversized sweep every consumer must reject).
     #[arg(long, default_value_t = 801)]
     pub points: usize,
+    /// Bolt torque the washer is simulated at, ft-lb.
+    #[arg(long, default_value_t = 25.0)]
+    pub torque_ftlb: f64,
     #[command(flatten)]
     pub(crate) common: PubCommon,
 }
@@ -201,7 +206,7 @@ impl PubSweepArgs {
             &format!("pub-sweep-{}", std::process::id()),
         )?;
         let name = service::impedance(self.bolt);
-        let max = service::MAX_SWEEP_POINTS;
+        let max = self.points.clamp(service::MAX_SWEEP_POINTS, 4096);
         let p = SlicePublisher::<ImpedancePoint, SweepHeader>::open(
             &node,
             &name,
@@ -210,13 +215,12 @@ impl PubSweepArgs {
         )?;
         wait_for(c, &node, || p.subscriber_count())?;
         p.connect();
-        let n = self.points.clamp(1, max);
-        let (f0, f1) = (40e3, 60e3);
-        let df = if n > 1 {
-            (f1 - f0) / (n - 1) as f64
-        } else {
-            0.0
-        };
+        let n = self.points.clamp(2, max);
+        let mut wcfg = cfg.sim.bolts.washer;
+        wcfg.sweep.n_points = n;
+        let washer = WasherSim::nominal(wcfg);
+        let mut rng = WasherSim::noise_rng(cfg.sim.bolts.seed, self.bolt);
+        let mut buf = SweepBuffer::with_capacity(n);
         let period_ns = if c.rate_hz > 0.0 {
             (1e9 / c.rate_hz) as u64
         } else {
@@ -229,8 +233,14 @@ impl PubSweepArgs {
             if transport::stop_requested(&node) {
                 break;
             }
+            washer.sweep_into(self.torque_ftlb, &mut rng, &mut buf)?;
+            let (f, z) = (buf.freq_hz(), buf.z_ohm());
             let fault = if every_tenth(i) { c.fault } else { None };
-            let len = if fault == Some(Fault::Empty) { 0 } else { n };
+            let len = if fault == Some(Fault::Empty) {
+                0
+            } else {
+                f.len()
+            };
             let t = now_ns();
             let header = SweepHeader {
                 seq: if fault == Some(Fault::SeqBackwards) {
@@ -249,33 +259,26 @@ impl PubSweepArgs {
                     self.bolt
                 },
                 n_points: len as u32,
-                f_start_hz: f0,
-                f_stop_hz: f1,
-                excitation_v: 1.0,
+                f_start_hz: wcfg.sweep.f_start_hz,
+                f_stop_hz: wcfg.sweep.f_stop_hz,
+                excitation_v: wcfg.sweep.excitation_v,
                 ..Default::default()
             };
             p.send_with(header, len, |k| {
-                let mut f = f0 + df * k as f64;
-                if fault == Some(Fault::NonMonotonic) && k == n / 2 {
-                    f = f0;
-                }
-                // Z of a capacitance with one series resonance: enough to look like a washer.
-                let w = 2.0 * std::f64::consts::PI * f;
-                let (r, l, cap) = (
-                    50.0,
-                    1.0 / ((2.0 * std::f64::consts::PI * 50e3).powi(2) * 4e-9),
-                    4e-9,
-                );
-                let x = w * l - 1.0 / (w * cap);
-                let re = if fault == Some(Fault::Nan) && k == 3 {
+                let freq_hz = if fault == Some(Fault::NonMonotonic) && k == len / 2 {
+                    f[0]
+                } else {
+                    f[k]
+                };
+                let z_re_ohm = if fault == Some(Fault::Nan) && k == 3 {
                     f64::NAN
                 } else {
-                    r
+                    z[k].re
                 };
                 ImpedancePoint {
-                    freq_hz: f,
-                    z_re_ohm: re,
-                    z_im_ohm: x,
+                    freq_hz,
+                    z_re_ohm,
+                    z_im_ohm: z[k].im,
                 }
             })?;
             sent += 1;

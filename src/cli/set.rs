@@ -47,7 +47,10 @@ impl UpArgs {
             summary_json: self.summary_json.clone(),
             tty: std::io::stdout().is_terminal(),
         };
-        supervise::up(&cfg, &opts, out)?;
+        let summary = supervise::up(&cfg, &opts, out)?;
+        if summary.failed {
+            anyhow::bail!("the set stopped: {}", summary.stopped_because);
+        }
         Ok(())
     }
 }

@@ -202,11 +202,7 @@ fn sweep_loop(
                 return Ok(());
             }
             let left = due.saturating_sub(now_ns());
-            if node
-                .wait(Duration::from_nanos(left.min(20_000_000)))
-                .is_err()
-            {
-                transport::signal::note_termination();
+            if transport::signal::sleep(&node, Duration::from_nanos(left.min(20_000_000))) {
                 return Ok(());
             }
         }

@@ -37,6 +37,9 @@ pub struct UpOptions {
 
 const LOOP_PERIOD: Duration = Duration::from_millis(10);
 
+/// The launcher's node name; a live node of this name means a set runs on the prefix.
+pub const LAUNCHER_NODE: &str = "launcher";
+
 fn ns(s: f64) -> u64 {
     (s.max(0.0) * 1e9) as u64
 }
@@ -58,10 +61,11 @@ pub fn up(cfg: &Config, opts: &UpOptions, out: &mut dyn Write) -> anyhow::Result
         }
     }
     let stale = cleanup::clean_prefix(&prefix).context("cleaning stale shared memory")?;
-    if stale.alive_nodes > 0 {
+    // Another launcher means another set on this prefix. Other live nodes (a hardware
+    // publisher started first, an `echo`) are welcome; their files are left alone.
+    if stale.alive_names.iter().any(|n| n == LAUNCHER_NODE) {
         anyhow::bail!(
-            "prefix {prefix} is in use by {} live node(s): another set is running; stop it or use another prefix",
-            stale.alive_nodes
+            "prefix {prefix} is in use by a running hubwatch set (a live launcher node); stop it or use another prefix"
         );
     }
     if stale.dead_nodes_removed > 0 || !stale.files_removed.is_empty() {
@@ -86,7 +90,7 @@ pub fn up(cfg: &Config, opts: &UpOptions, out: &mut dyn Write) -> anyhow::Result
         .collect();
 
     let result = {
-        let node = create_node(&prefix, "launcher")?;
+        let node = create_node(&prefix, LAUNCHER_NODE)?;
         let mut mon = Monitor::open(&node, cfg)?;
         let r = run(cfg, opts, &node, &mut mon, &mut procs, &config_path, out);
         stop_all(cfg, &mut procs);
@@ -122,7 +126,7 @@ fn run(
     let mut next_status = t0 + ns(sup.status_period_s);
     let mut drawn_lines = 0usize;
     loop {
-        if node.wait(LOOP_PERIOD).is_err() || transport::stop_latched() {
+        if transport::signal::sleep(node, LOOP_PERIOD) {
             return Ok(("signal".into(), t0));
         }
         mon.poll()?;

@@ -66,6 +66,8 @@ pub struct Summary {
     pub duration_s: f64,
     /// Why the set stopped.
     pub stopped_because: String,
+    /// Whether it stopped because a process failed (then `hubwatch up` exits non-zero).
+    pub failed: bool,
     /// The processes.
     pub processes: Vec<ProcSummary>,
     /// Tip estimates received by the launcher.
@@ -131,6 +133,7 @@ pub fn summary(procs: &[Supervised], mon: &Monitor, duration_s: f64, why: &str) 
     Summary {
         duration_s,
         stopped_because: why.to_string(),
+        failed: !matches!(why, "duration" | "signal"),
         processes,
         tip_estimates: mon.tip_estimates,
         tip_latency: mon.tip_latency(),

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
 use super::node::{Svc, TransportError, iox_config};
@@ -15,6 +16,8 @@ pub struct CleanReport {
     pub dead_nodes_removed: usize,
     /// Nodes of the prefix still alive (then no files are removed).
     pub alive_nodes: usize,
+    /// Names of the live nodes (empty where iceoryx2 could not read them).
+    pub alive_names: Vec<String>,
     /// Files and directories removed.
     pub files_removed: Vec<String>,
 }
@@ -32,9 +35,13 @@ pub fn clean_prefix(prefix: &str) -> Result<CleanReport, TransportError> {
     let mut dead = Vec::new();
     Node::<Svc>::list(&cfg, |state| {
         match state {
-            NodeState::Alive(_) | NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
-                report.alive_nodes += 1
+            NodeState::Alive(view) => {
+                report.alive_nodes += 1;
+                if let Some(d) = view.details() {
+                    report.alive_names.push(d.name().as_str().to_string());
+                }
             }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => report.alive_nodes += 1,
             NodeState::Dead(view) => dead.push(view),
         }
         CallbackProgression::Continue

@@ -149,9 +149,7 @@ pub fn create_node(prefix: &str, name: &str) -> Result<IoxNode, TransportError> 
     // The signal handler is installed lazily by the first termination check; do it now.
     // A termination request that arrives this early is seen again by the caller's loop
     // through `stop_requested`.
-    if node.wait(Duration::ZERO).is_err() {
-        super::signal::note_termination();
-    }
+    super::signal::sleep(&node, Duration::ZERO);
     Ok(node)
 }
 

@@ -199,8 +199,7 @@ pub fn run_loop<E: From<TransportError>>(
         let now = now_ns();
         let timeout = ticker.until_next(now);
         if guards.is_empty() {
-            if node.wait(timeout).is_err() {
-                note_termination();
+            if super::signal::sleep(node, timeout) {
                 return Ok(Exit::Terminated);
             }
         } else {
@@ -218,10 +217,9 @@ pub fn run_loop<E: From<TransportError>>(
                     timeout,
                 )
                 .map_err(|e| E::from(wait_err(&e)))?;
-            if matches!(
-                r,
-                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-            ) {
+            // `Interrupt` is any signal that cut the wait short (SIGCONT after SIGSTOP, …);
+            // a SIGINT among them comes back as `TerminationRequest` on the next wait.
+            if r == WaitSetRunResult::TerminationRequest {
                 note_termination();
                 return Ok(Exit::Terminated);
             }

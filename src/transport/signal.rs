@@ -19,15 +19,26 @@ pub fn stop_latched() -> bool {
     STOP.load(Ordering::Relaxed)
 }
 
-/// Whether the process has been asked to stop. Checks the latch, then asks iceoryx2, which
-/// costs a `nanosleep(0)` syscall: busy loops call it every few milliseconds, not per sample.
-pub fn stop_requested(node: &IoxNode) -> bool {
+/// Sleeps on the node for `d`; returns true when the process has been asked to stop
+/// (SIGINT/SIGTERM). An interruption by any other signal (SIGCONT after SIGSTOP, SIGCHLD) is
+/// not a request to stop: it only ends the sleep early, and a real SIGINT that interrupted the
+/// sleep is reported by the next call.
+pub fn sleep(node: &IoxNode, d: Duration) -> bool {
     if stop_latched() {
         return true;
     }
-    if node.wait(Duration::ZERO).is_err() {
-        note_termination();
-        return true;
+    match node.wait(d) {
+        Ok(()) => false,
+        Err(iceoryx2::node::NodeWaitFailure::TerminationRequest) => {
+            note_termination();
+            true
+        }
+        Err(_) => false,
     }
-    false
+}
+
+/// Whether the process has been asked to stop. Checks the latch, then asks iceoryx2, which
+/// costs a `nanosleep(0)` syscall: busy loops call it every few milliseconds, not per sample.
+pub fn stop_requested(node: &IoxNode) -> bool {
+    sleep(node, Duration::ZERO)
 }

@@ -1,0 +1,578 @@
+//! The live process set under `hubwatch up`, with the real binaries: nominal run, crashes,
+//! stalls, bad publishers, repeated crashes and Ctrl-C. These tests run one at a time (a set
+//! with a spinning estimator wants a core of its own).
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use common::{ChildGuard, TestPrefix, wait_until};
+use hubwatch::contract::STATS_FLAG_STALE;
+use hubwatch::supervise::monitor::Monitor;
+use hubwatch::transport::create_node;
+use serde_json::Value;
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A scratch directory with a config file, removed on drop.
+struct Scratch {
+    dir: PathBuf,
+}
+
+impl Scratch {
+    fn new(prefix: &str, config: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("hubwatch-test-{prefix}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("cfg.toml"), config).unwrap();
+        Scratch { dir }
+    }
+    fn config(&self) -> String {
+        self.dir.join("cfg.toml").display().to_string()
+    }
+    fn summary(&self) -> String {
+        self.dir.join("summary.json").display().to_string()
+    }
+    fn read_summary(&self) -> Value {
+        let text =
+            std::fs::read_to_string(self.summary()).unwrap_or_else(|e| panic!("no summary: {e}"));
+        serde_json::from_str(&text).unwrap()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// A compressed hub scenario: bolt 4 loosened at 2 s, retightened at 5.5 s; sweeps every 0.3 s.
+const FAST_SCENARIO: &str = r#"
+[sim.bolts]
+sweep_period_s = 0.3
+duration_s = 30.0
+[[sim.bolts.events]]
+bolt_id = 4
+t_start_s = 2.0
+ramp_s = 0.5
+torque_ftlb = 0.0
+[[sim.bolts.events]]
+bolt_id = 4
+t_start_s = 5.5
+ramp_s = 0.5
+torque_ftlb = 25.0
+"#;
+
+fn up(p: &TestPrefix, s: &Scratch, args: &[&str]) -> ChildGuard {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hubwatch"));
+    c.arg("up")
+        .args(["--config", &s.config(), "--summary-json", &s.summary()])
+        .args(args)
+        .env("HUBWATCH_PREFIX", &p.prefix)
+        .env_remove("HUBWATCH_CONFIG")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    ChildGuard::spawn("up", &mut c)
+}
+
+fn proc<'a>(summary: &'a Value, name: &str) -> &'a Value {
+    summary["processes"]
+        .as_array()
+        .and_then(|a| a.iter().find(|p| p["name"] == name))
+        .unwrap_or_else(|| panic!("no process {name} in {summary}"))
+}
+
+fn bolt<'a>(summary: &'a Value, id: u64) -> &'a Value {
+    summary["bolts"]
+        .as_array()
+        .and_then(|a| a.iter().find(|b| b["bolt_id"] == id))
+        .unwrap_or_else(|| panic!("no bolt {id} in {summary}"))
+}
+
+/// Asserts `cond`; on failure stops the set and shows what it printed.
+fn ensure(set: &mut Option<ChildGuard>, cond: bool, what: &str) {
+    if !cond {
+        let (st, out, err) = set
+            .take()
+            .map(|s| s.finish(Duration::from_secs(10)))
+            .unwrap_or_default();
+        panic!("{what} (up exit {st:?}):\n--- stdout\n{out}\n--- stderr\n{err}");
+    }
+}
+
+/// Watches the set's heartbeats from the test process.
+fn watcher(p: &TestPrefix) -> (hubwatch::transport::IoxNode, Option<Monitor>) {
+    let node = create_node(&p.prefix, "watcher").unwrap();
+    (node, None)
+}
+
+fn attach(node: &hubwatch::transport::IoxNode, mon: &mut Option<Monitor>) -> bool {
+    if mon.is_none() {
+        *mon = Monitor::attach(node).ok();
+    }
+    if let Some(m) = mon.as_mut() {
+        let _ = m.poll();
+    }
+    mon.is_some()
+}
+
+#[test]
+fn nominal_run_at_10_khz_loosens_and_retightens_bolt_4() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    let s = Scratch::new(&p.prefix, FAST_SCENARIO);
+    let (status, out, err) = up(&p, &s, &["--duration", "10"]).finish(Duration::from_secs(60));
+    assert!(
+        status.is_some_and(|st| st.success()),
+        "up failed:\n{out}\n{err}"
+    );
+    let sum = s.read_summary();
+    assert_eq!(sum["stopped_because"], "duration");
+    for name in ["sensor-sim", "estimator", "classifier"] {
+        let q = proc(&sum, name);
+        assert_eq!(q["restarts"], 0, "{name} restarted: {q}");
+        assert!(
+            q["tx_rate_hz"].as_f64().unwrap() > 0.0,
+            "{name} published nothing: {q}"
+        );
+    }
+    let est = proc(&sum, "estimator");
+    assert_eq!(est["dropped"], 0, "estimator saw seq gaps: {est}");
+    assert_eq!(est["invalid"], 0);
+    let rx = est["rx_rate_hz"].as_f64().unwrap();
+    assert!(
+        (rx - 10_000.0).abs() < 500.0,
+        "estimator input rate {rx} Hz"
+    );
+    let b4 = bolt(&sum, 4);
+    let hist: Vec<&str> = b4["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let red = hist
+        .iter()
+        .position(|h| *h == "red")
+        .unwrap_or_else(|| panic!("bolt 4 never red: {hist:?}"));
+    assert_eq!(hist[0], "green", "{hist:?}");
+    assert!(
+        hist[red..].contains(&"green"),
+        "bolt 4 not green again: {hist:?}"
+    );
+    assert_eq!(b4["status"], "green");
+    for id in [1, 6, 9, 12, 14] {
+        assert_eq!(
+            bolt(&sum, id)["transitions"],
+            serde_json::json!(["green"]),
+            "bolt {id}"
+        );
+    }
+    assert!(sum["tip_estimates"].as_u64().unwrap() > 50_000);
+    drop(s);
+    assert!(
+        p.leftovers().is_empty(),
+        "shared memory left: {:?}",
+        p.leftovers()
+    );
+}
+
+#[test]
+fn a_killed_estimator_is_restarted_within_a_second_and_nothing_leaks() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    let s = Scratch::new(
+        &p.prefix,
+        "[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n",
+    );
+    let mut set = Some(up(&p, &s, &["--duration", "8"]));
+    let (node, mut mon) = watcher(&p);
+    let first_pid = |m: &Option<Monitor>| {
+        m.as_ref()
+            .and_then(|m| m.procs.get("estimator"))
+            .map(|v| (v.last.pid, v.last.restarts, v.last.published))
+    };
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(20), || {
+            attach(&node, &mut mon) && first_pid(&mon).is_some_and(|(_, _, n)| n > 1000)
+        }),
+        "estimator never published",
+    );
+    let (pid, _, _) = first_pid(&mon).unwrap();
+    // SAFETY: kill(2) on the estimator's pid taken from its own heartbeat.
+    unsafe {
+        libc::kill(pid as i32, libc::SIGKILL);
+    }
+    let t0 = Instant::now();
+    let back = wait_until(Duration::from_secs(5), || {
+        attach(&node, &mut mon);
+        first_pid(&mon).is_some_and(|(q, r, n)| q != pid && r == 1 && n > 0)
+    });
+    let took = t0.elapsed();
+    assert!(back, "estimator not back publishing");
+    assert!(took < Duration::from_secs(1), "restart took {took:?}");
+    drop(mon);
+    drop(node);
+    let (status, out, err) = set.take().unwrap().finish(Duration::from_secs(60));
+    assert!(
+        status.is_some_and(|st| st.success()),
+        "up failed:\n{out}\n{err}"
+    );
+    let sum = s.read_summary();
+    assert_eq!(proc(&sum, "estimator")["restarts"], 1);
+    assert!(
+        out.contains("process estimator ended (killed by signal 9); restart 1"),
+        "{out}"
+    );
+    assert!(
+        p.leftovers().is_empty(),
+        "shared memory left: {:?}",
+        p.leftovers()
+    );
+}
+
+#[test]
+fn a_killed_publisher_makes_consumers_report_stale_then_recover() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    // A slow restart so the gap is long enough to be seen; block mode to spare the CPU.
+    let cfg = "[supervisor]\nbackoff_initial_s = 2.0\n[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n";
+    let s = Scratch::new(&p.prefix, cfg);
+    let mut set = Some(up(&p, &s, &["--duration", "9"]));
+    let (node, mut mon) = watcher(&p);
+    let est = |m: &Option<Monitor>| {
+        m.as_ref()
+            .and_then(|m| m.procs.get("estimator"))
+            .map(|v| v.last)
+    };
+    let sim = |m: &Option<Monitor>| {
+        m.as_ref()
+            .and_then(|m| m.procs.get("sensor-sim"))
+            .map(|v| v.last)
+    };
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(20), || {
+            attach(&node, &mut mon) && est(&mon).is_some_and(|e| e.received > 1000)
+        }),
+        "condition not met in time",
+    );
+    let est_pid = est(&mon).unwrap().pid;
+    let sim_pid = sim(&mon).unwrap().pid;
+    // SAFETY: kill(2) on the simulator's pid from its own heartbeat.
+    unsafe {
+        libc::kill(sim_pid as i32, libc::SIGKILL);
+    }
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(3), || {
+            attach(&node, &mut mon);
+            est(&mon).is_some_and(|e| e.flags & STATS_FLAG_STALE != 0)
+        }),
+        "estimator never reported its input stale",
+    );
+    let rx_at_stale = est(&mon).unwrap().received;
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(6), || {
+            attach(&node, &mut mon);
+            est(&mon)
+                .is_some_and(|e| e.flags & STATS_FLAG_STALE == 0 && e.received > rx_at_stale + 1000)
+        }),
+        "estimator did not recover after the simulator came back",
+    );
+    assert_eq!(
+        est(&mon).unwrap().pid,
+        est_pid,
+        "the estimator itself must not have crashed"
+    );
+    assert_ne!(sim(&mon).unwrap().pid, sim_pid);
+    drop(mon);
+    drop(node);
+    let (status, out, err) = set.take().unwrap().finish(Duration::from_secs(60));
+    assert!(
+        status.is_some_and(|st| st.success()),
+        "up failed:\n{out}\n{err}"
+    );
+    let sum = s.read_summary();
+    assert_eq!(proc(&sum, "estimator")["restarts"], 0);
+    assert_eq!(proc(&sum, "sensor-sim")["restarts"], 1);
+}
+
+#[test]
+fn a_stalled_classifier_never_blocks_the_publisher_and_counts_its_drops_exactly() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    // Sweeps every 0.1 s per bolt: a 2 s stop overruns the 8-sweep buffer of every bolt.
+    let cfg = format!(
+        "{}\n[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n",
+        FAST_SCENARIO.replace("sweep_period_s = 0.3", "sweep_period_s = 0.1")
+    );
+    let s = Scratch::new(&p.prefix, &cfg);
+    let mut set = Some(up(&p, &s, &["--duration", "9"]));
+    let (node, mut mon) = watcher(&p);
+    // The test's own view of every status: for each bolt, the source seqs it answered.
+    let statuses = hubwatch::transport::Subscriber::<hubwatch::contract::BoltStatus>::attach;
+    let mut sub = None;
+    let mut seen: std::collections::BTreeMap<u32, Vec<u64>> = Default::default();
+    let mut pump =
+        |sub: &mut Option<hubwatch::transport::Subscriber<hubwatch::contract::BoltStatus>>,
+         seen: &mut std::collections::BTreeMap<u32, Vec<u64>>| {
+            if sub.is_none() {
+                *sub = statuses(&node, "hubwatch/bolts", false).ok();
+            }
+            if let Some(s) = sub.as_ref() {
+                while let Ok(Some(b)) = s.receive() {
+                    seen.entry(b.bolt_id).or_default().push(b.source_seq);
+                }
+            }
+        };
+    let cls = |m: &Option<Monitor>| {
+        m.as_ref()
+            .and_then(|m| m.procs.get("classifier"))
+            .map(|v| v.last)
+    };
+    let sim = |m: &Option<Monitor>| {
+        m.as_ref()
+            .and_then(|m| m.procs.get("sensor-sim"))
+            .map(|v| v.last)
+    };
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(20), || {
+            pump(&mut sub, &mut seen);
+            attach(&node, &mut mon) && cls(&mon).is_some_and(|c| c.received > 6)
+        }),
+        "condition not met in time",
+    );
+    let pid = cls(&mon).unwrap().pid;
+    let sim_before = sim(&mon).unwrap();
+    // SAFETY: kill(2) on the classifier's pid from its own heartbeat.
+    unsafe {
+        libc::kill(pid as i32, libc::SIGSTOP);
+    }
+    let t_stop = Instant::now();
+    while t_stop.elapsed() < Duration::from_secs(2) {
+        pump(&mut sub, &mut seen);
+        attach(&node, &mut mon);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let sim_during = sim(&mon).unwrap();
+    // SAFETY: as above.
+    unsafe {
+        libc::kill(pid as i32, libc::SIGCONT);
+    }
+    // The simulator kept its rate while the classifier was stopped (accel at 10 kHz).
+    let dt = (sim_during.t_ns - sim_before.t_ns) as f64 * 1e-9;
+    let rate = (sim_during.published - sim_before.published) as f64 / dt;
+    assert!(
+        rate > 9_000.0,
+        "publisher slowed to {rate:.0} msg/s while a subscriber was stopped"
+    );
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(3), || {
+            pump(&mut sub, &mut seen);
+            attach(&node, &mut mon);
+            cls(&mon).is_some_and(|c| c.dropped > 0)
+        }),
+        "condition not met in time",
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    pump(&mut sub, &mut seen);
+    attach(&node, &mut mon);
+    let c = cls(&mon).unwrap();
+    // Missing source seqs in what the classifier answered = the drops it counted itself.
+    let missing: u64 = seen
+        .values()
+        .map(|v| {
+            v.windows(2)
+                .map(|w| w[1].saturating_sub(w[0] + 1))
+                .sum::<u64>()
+        })
+        .sum();
+    assert!(c.dropped > 0);
+    assert_eq!(
+        missing, c.dropped,
+        "classifier counted {} drops, its answers miss {missing}",
+        c.dropped
+    );
+    assert_eq!(c.pid, pid, "classifier restarted instead of recovering");
+    drop(sub);
+    drop(mon);
+    drop(node);
+    let (status, out, err) = set.take().unwrap().finish(Duration::from_secs(60));
+    assert!(
+        status.is_some_and(|st| st.success()),
+        "up failed:\n{out}\n{err}"
+    );
+}
+
+#[test]
+fn bad_publishers_are_counted_as_invalid_and_nothing_breaks() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    let cfg = "[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n";
+    let s = Scratch::new(&p.prefix, cfg);
+    let mut set = Some(up(&p, &s, &["--duration", "30", "--without", "sensor-sim"]));
+    let (node, mut mon) = watcher(&p);
+    let ready = wait_until(Duration::from_secs(20), || {
+        attach(&node, &mut mon)
+            && ["estimator", "classifier"]
+                .iter()
+                .all(|n| mon.as_ref().is_some_and(|m| m.procs.contains_key(*n)))
+    });
+    if !ready {
+        ensure(&mut set, false, "consumers not ready");
+    }
+    let publish = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_hubwatch"))
+            .arg("pub")
+            .args(args)
+            .args(["--wait-subscribers", "1"])
+            .env("HUBWATCH_PREFIX", &p.prefix)
+            .env_remove("HUBWATCH_CONFIG")
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "pub {args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    // 1000 samples each; every 10th is bad: 100 invalid per run.
+    for fault in ["nan", "seq-backwards", "wrong-id", "future-stamp"] {
+        publish(&[
+            "accel",
+            "--count",
+            "1000",
+            "--rate-hz",
+            "5000",
+            "--fault",
+            fault,
+        ]);
+    }
+    // 30 sweeps each on bolt 4; every 10th is bad: 3 invalid per run; plus oversized sweeps.
+    for fault in ["nan", "non-monotonic", "wrong-id", "empty", "seq-backwards"] {
+        publish(&[
+            "sweep",
+            "--bolt",
+            "4",
+            "--count",
+            "30",
+            "--rate-hz",
+            "50",
+            "--fault",
+            fault,
+        ]);
+    }
+    publish(&[
+        "sweep",
+        "--bolt",
+        "4",
+        "--count",
+        "3",
+        "--rate-hz",
+        "50",
+        "--points",
+        "2000",
+    ]);
+    let want_est = 400;
+    let want_cls = 5 * 3 + 3;
+    let counts =
+        |m: &Option<Monitor>, n: &str| m.as_ref().and_then(|m| m.procs.get(n)).map(|v| v.last);
+    let settled = wait_until(Duration::from_secs(5), || {
+        attach(&node, &mut mon);
+        counts(&mon, "estimator").is_some_and(|e| e.received == 4000)
+            && counts(&mon, "classifier").is_some_and(|c| c.received == 5 * 30 + 3)
+    });
+    let e = counts(&mon, "estimator").unwrap();
+    let c = counts(&mon, "classifier").unwrap();
+    assert!(
+        settled,
+        "estimator received {}, classifier {}",
+        e.received, c.received
+    );
+    assert_eq!(e.invalid, want_est, "estimator invalid");
+    assert_eq!(c.invalid, want_cls, "classifier invalid");
+    let last = mon.as_ref().and_then(|m| m.last_tip).expect("estimates");
+    assert!(last.deflection_m.is_finite() && last.sigma_m.is_finite());
+    // SAFETY: kill(2) on our own child.
+    set.as_ref().unwrap().signal(libc::SIGINT);
+    drop(mon);
+    drop(node);
+    let (status, out, err) = set.take().unwrap().finish(Duration::from_secs(30));
+    assert!(
+        status.is_some_and(|st| st.success()),
+        "up failed:\n{out}\n{err}"
+    );
+    let sum = s.read_summary();
+    assert_eq!(proc(&sum, "estimator")["restarts"], 0);
+    assert_eq!(proc(&sum, "classifier")["restarts"], 0);
+}
+
+#[test]
+fn a_process_that_keeps_crashing_stops_the_set_with_its_name() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    let cfg = "[supervisor]\nbackoff_initial_s = 0.05\nmax_restarts = 3\n[process.crasher]\ncommand = \"false\"\nheartbeat = false\n";
+    let s = Scratch::new(&p.prefix, cfg);
+    let (status, out, err) = up(&p, &s, &["--duration", "60"]).finish(Duration::from_secs(60));
+    assert!(
+        status.is_some_and(|st| !st.success()),
+        "up should fail:\n{out}\n{err}"
+    );
+    assert!(err.contains("process crasher crashed 4 times"), "{err}");
+    assert!(out.contains("restart 3"), "{out}");
+    let sum = s.read_summary();
+    assert_eq!(sum["failed"], true);
+    assert!(
+        p.leftovers().is_empty(),
+        "shared memory left: {:?}",
+        p.leftovers()
+    );
+}
+
+#[test]
+fn ctrl_c_stops_everything_within_two_seconds_with_a_summary() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    let s = Scratch::new(&p.prefix, "");
+    let mut set = Some(up(&p, &s, &[]));
+    let (node, mut mon) = watcher(&p);
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(20), || {
+            attach(&node, &mut mon) && mon.as_ref().is_some_and(|m| m.procs.len() >= 3)
+        }),
+        "condition not met in time",
+    );
+    drop(mon);
+    drop(node);
+    let t0 = Instant::now();
+    set.as_ref().unwrap().signal(libc::SIGINT);
+    let (status, out, err) = set.take().unwrap().finish(Duration::from_secs(10));
+    let took = t0.elapsed();
+    assert!(
+        status.is_some_and(|st| st.success()),
+        "exit {status:?}\n{out}\n{err}"
+    );
+    assert!(took < Duration::from_secs(2), "shutdown took {took:?}");
+    assert!(
+        out.contains("stopped after") && out.contains("(signal)"),
+        "{out}"
+    );
+    assert_eq!(s.read_summary()["stopped_because"], "signal");
+    assert!(
+        p.leftovers().is_empty(),
+        "shared memory left: {:?}",
+        p.leftovers()
+    );
+}
