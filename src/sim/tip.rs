@@ -106,6 +106,20 @@ pub enum Hold {
     Foh,
 }
 
+impl FromStr for Hold {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "zoh" => Ok(Hold::Zoh),
+            "foh" => Ok(Hold::Foh),
+            _ => Err(SimError::BadConfig {
+                field: "hold",
+                value: f64::NAN,
+            }),
+        }
+    }
+}
+
 /// Truth-run parameters (also usable as a TOML section by the sensor simulator).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

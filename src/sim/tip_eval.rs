@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::tip::{ExcitationKind, Hold, SimError, TipSimConfig, simulate};
+use super::tip::{ExcitationKind, Hold, SimError, TipSimConfig, TruthRecord, simulate};
 use crate::kalman::metrics::{Scores, dynamic_band, nrmse_pct, peak_error_pct};
 use crate::kalman::{FilterKind, FilterModel, KalmanError, TipFilterConfig, build_from_model};
 use crate::model::{Mismatch, Preset};
@@ -50,6 +50,8 @@ pub struct Case {
     pub hold: Hold,
     /// GDM drift-control cut-off, Hz (`None`: f1/10; `Some(0.0)`: off, for offline scoring).
     pub hp_cutoff_hz: Option<f64>,
+    /// Chirp start and end (and random-force band edge), Hz.
+    pub band_hz: (f64, f64),
 }
 
 impl Case {
@@ -74,6 +76,7 @@ impl Case {
             oversample: 10,
             hold: Hold::Foh,
             hp_cutoff_hz: None,
+            band_hz: (0.5, 50.0),
         }
     }
 
@@ -99,6 +102,8 @@ impl Case {
             },
             oversample: if self.matched { 1 } else { self.oversample },
             hold: if self.matched { Hold::Zoh } else { self.hold },
+            f_lo_hz: self.band_hz.0,
+            f_hi_hz: self.band_hz.1,
             ..TipSimConfig::default()
         }
     }
@@ -128,6 +133,10 @@ pub struct CaseResult {
     pub band_cutoff_hz: f64,
     /// True deflection, m.
     pub truth_m: Vec<f64>,
+    /// True deflection in the dynamic band, m.
+    pub truth_band_m: Vec<f64>,
+    /// Estimated deflection in the dynamic band, m.
+    pub estimate_band_m: Vec<f64>,
     /// Estimated deflection, m.
     pub estimate_m: Vec<f64>,
     /// Estimated σ, m (last sample).
@@ -138,40 +147,75 @@ pub struct CaseResult {
     pub sigma_v_mps2: f64,
 }
 
-/// Runs one case.
+/// The truth run and filter design of a case, ready to be stepped.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The truth record.
+    pub truth: TruthRecord,
+    /// The filter configuration (σ_v from the truth run).
+    pub filter_config: TipFilterConfig,
+    /// The filter's design model.
+    pub model: FilterModel,
+}
+
+/// Simulates the truth and designs the filter model of a case.
 ///
 /// # Errors
-/// Truth or filter failures.
-pub fn run(case: &Case) -> Result<CaseResult, EvalError> {
-    let rec = simulate(&case.truth_config())?;
-    let fc = case.filter_config(rec.sigma_v_mps2);
-    let model = FilterModel::new(&fc)?;
-    let mut filter = build_from_model(&fc, &model)?;
-    let mut estimate_m = Vec::with_capacity(rec.accel_mps2.len());
-    let mut sigma_m = 0.0;
-    for &y in &rec.accel_mps2 {
-        let e = filter.step(y)?;
-        estimate_m.push(e.deflection_m);
-        sigma_m = e.sigma_m;
-    }
-    let band_cutoff_hz = model.freq_hz[0] / 3.0;
-    let (tb, eb) = dynamic_band(&rec.deflection_m, &estimate_m, case.rate_hz, band_cutoff_hz)?;
+/// Truth or model failures.
+pub fn prepare(case: &Case) -> Result<Prepared, EvalError> {
+    let truth = simulate(&case.truth_config())?;
+    let filter_config = case.filter_config(truth.sigma_v_mps2);
+    let model = FilterModel::new(&filter_config)?;
+    Ok(Prepared {
+        truth,
+        filter_config,
+        model,
+    })
+}
+
+/// Scores an estimate of a prepared case.
+///
+/// # Errors
+/// A band cut-off the sample rate cannot represent.
+pub fn score(p: &Prepared, estimate_m: Vec<f64>, sigma_m: f64) -> Result<CaseResult, EvalError> {
+    let rate_hz = p.filter_config.rate_hz;
+    let band_cutoff_hz = p.model.freq_hz[0] / 3.0;
+    let (tb, eb) = dynamic_band(&p.truth.deflection_m, &estimate_m, rate_hz, band_cutoff_hz)?;
     Ok(CaseResult {
         band: Scores {
             peak_pct: peak_error_pct(&tb, &eb),
             nrmse_pct: nrmse_pct(&tb, &eb),
         },
         raw: Scores {
-            peak_pct: peak_error_pct(&rec.deflection_m, &estimate_m),
-            nrmse_pct: nrmse_pct(&rec.deflection_m, &estimate_m),
+            peak_pct: peak_error_pct(&p.truth.deflection_m, &estimate_m),
+            nrmse_pct: nrmse_pct(&p.truth.deflection_m, &estimate_m),
         },
         band_cutoff_hz,
-        truth_m: rec.deflection_m,
+        truth_band_m: tb,
+        estimate_band_m: eb,
+        truth_m: p.truth.deflection_m.clone(),
         estimate_m,
         sigma_m,
-        t_s: rec.t_s,
-        sigma_v_mps2: rec.sigma_v_mps2,
+        t_s: p.truth.t_s.clone(),
+        sigma_v_mps2: p.truth.sigma_v_mps2,
     })
+}
+
+/// Runs one case: truth, filter, scores.
+///
+/// # Errors
+/// Truth or filter failures.
+pub fn run(case: &Case) -> Result<CaseResult, EvalError> {
+    let p = prepare(case)?;
+    let mut filter = build_from_model(&p.filter_config, &p.model)?;
+    let mut estimate_m = Vec::with_capacity(p.truth.accel_mps2.len());
+    let mut sigma_m = 0.0;
+    for &y in &p.truth.accel_mps2 {
+        let e = filter.step(y)?;
+        estimate_m.push(e.deflection_m);
+        sigma_m = e.sigma_m;
+    }
+    score(&p, estimate_m, sigma_m)
 }
 
 #[cfg(test)]
