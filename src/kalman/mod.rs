@@ -17,6 +17,7 @@
 pub mod biquad;
 pub mod dare;
 pub mod design;
+pub mod fixed;
 pub mod gdm;
 pub mod metrics;
 pub mod sskf;
@@ -32,6 +33,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 pub use design::FilterModel;
+pub use fixed::SskfN;
 pub use gdm::Gdm;
 pub use sskf::Sskf;
 pub use tvkf::Tvkf;

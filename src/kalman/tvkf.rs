@@ -1,7 +1,8 @@
 //! Time-varying Kalman filter with the Joseph-form covariance update.
 //!
 //! Math note: per sample, s = CP⁻Cᵀ + R, K = P⁻Cᵀ/s, x⁺ = x⁻ + K(y − Cx⁻),
-//! P⁺ = (I − KC)P⁻(I − KC)ᵀ + KRKᵀ (valid for any K, keeps P symmetric positive semi-definite),
+//! P⁺ = (I − KC)P⁻(I − KC)ᵀ + KRKᵀ (valid for any K; evaluated as three rank-one updates,
+//! which is the same expression expanded for a scalar measurement),
 //! then x⁻' = Ãx⁺ + SR⁻¹y and P⁻' = ÃP⁺Ãᵀ + Q̃. A skipped sample predicts with A_d and the full Q.
 //! All products go through preallocated buffers (gemm/gemv with β), so a step allocates nothing.
 
@@ -29,7 +30,6 @@ pub struct Tvkf {
     p: DMatrix<f64>,
     k: DVector<f64>,
     pct: DVector<f64>,
-    lt: DMatrix<f64>,
     w: DMatrix<f64>,
     xt: DVector<f64>,
     counters: FilterCounters,
@@ -65,7 +65,6 @@ impl Tvkf {
             x: DVector::zeros(n),
             k: DVector::zeros(n),
             pct: DVector::zeros(n),
-            lt: DMatrix::zeros(n, n),
             w: DMatrix::zeros(n, n),
             xt: DVector::zeros(n),
             counters: FilterCounters::default(),
@@ -117,12 +116,13 @@ impl TipFilter for Tvkf {
         self.k /= s;
         let innovation = accel_mps2 - self.c.dot(&self.x);
         self.x.axpy(innovation, &self.k, 1.0);
-        // Joseph form: Lᵀ = I − CᵀKᵀ, P⁺ = Lᵀᵀ P Lᵀ + R K Kᵀ.
-        self.lt.fill_with_identity();
-        self.lt.ger(-1.0, &self.c, &self.k, 1.0);
-        self.w.gemm(1.0, &self.p, &self.lt, 0.0);
-        self.p.gemm_tr(1.0, &self.lt, &self.w, 0.0);
-        self.p.ger(self.r, &self.k, &self.k, 1.0);
+        // Math note: the Joseph form for one scalar measurement, expanded exactly with
+        // h = P⁻Cᵀ and s = Ch + R: (I − KC)P⁻(I − KC)ᵀ + KRKᵀ = P⁻ − Khᵀ − hKᵀ + sKKᵀ.
+        // Valid for any K, like the matrix form, but three rank-one updates (O(n²)) instead
+        // of two n³ products.
+        self.p.ger(-1.0, &self.k, &self.pct, 1.0);
+        self.p.ger(-1.0, &self.pct, &self.k, 1.0);
+        self.p.ger(s, &self.k, &self.k, 1.0);
         symmetrise(&mut self.p);
         self.pct.gemv(1.0, &self.p, &self.d_row, 0.0);
         let var = self.d_row.dot(&self.pct);
