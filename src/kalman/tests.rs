@@ -157,3 +157,73 @@ fn config_parses_from_toml_and_rejects_unknown_keys() {
         Err(KalmanError::BadConfig { .. })
     ));
 }
+
+/// SCIENCE §1, 2-DOF check 2: acceleration on the forced mass (D = 1/m), force unknown.
+/// Simulated exactly from the filter's own model with white held force and white sensor
+/// noise, the SSKF innovations must be white with variance CPCᵀ + R; dropping S makes
+/// them coloured.
+#[test]
+fn two_dof_innovations_are_white_only_with_the_cross_covariance() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let config = TipFilterConfig {
+        preset: Preset::Smd2dof,
+        rate_hz: 100.0,
+        sigma_u_n: 1.0,
+        sigma_v_mps2: 0.05,
+        ..Default::default()
+    };
+    let model = FilterModel::new(&config).unwrap();
+    assert!((model.dm.d - 1.0).abs() < 1e-12);
+    let mut no_s = model.clone();
+    no_s.s.fill(0.0);
+    no_s.a_tilde = model.dm.a.clone();
+    no_s.q_tilde = model.q.clone();
+    let mut with = Sskf::new(&model).unwrap();
+    let mut without = Sskf::new(&no_s).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let n = 40_000;
+    let mut x = DVector::zeros(4);
+    let (mut e1, mut e2) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for _ in 0..n {
+        let u: f64 = StandardNormal.sample(&mut rng);
+        let v: f64 = StandardNormal.sample(&mut rng);
+        let y = (&model.dm.c * &x)[0] + model.dm.d * u + 0.05 * v;
+        e1.push(with.step(y).unwrap().innovation_mps2);
+        e2.push(without.step(y).unwrap().innovation_mps2);
+        x = &model.dm.a * x + &model.dm.b * u;
+    }
+    let acf = |e: &[f64], lag: usize| {
+        let m = e.len() - lag;
+        let c0: f64 = e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64;
+        e[..m]
+            .iter()
+            .zip(&e[lag..])
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            / m as f64
+            / c0
+    };
+    // White noise: |ρ_k| < 4/√n (4σ, so 20 lags pass with probability > 0.999).
+    let bound = 4.0 / (n as f64).sqrt();
+    for lag in 1..=20 {
+        assert!(acf(&e1, lag).abs() < bound, "lag {lag}: {}", acf(&e1, lag));
+    }
+    // Without S (measured: ρ₂…ρ₅ ≈ −0.06 … −0.09), some lag exceeds 3× the 4σ white bound, which
+    // a white sequence would do with probability ~1e-30.
+    assert!(
+        (1..=5).any(|lag| acf(&e2, lag).abs() > 3.0 * bound),
+        "dropping S should colour the innovations"
+    );
+    // And the optimal filter has the smaller innovation variance (measured 1.04 vs 1.32).
+    let var = |e: &[f64]| e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64;
+    assert!(var(&e2) > 1.1 * var(&e1));
+    // Innovation variance = CP⁻Cᵀ + R within the 4σ sampling error of a variance (4√(2/n)).
+    let p = &with.design().p;
+    let predicted = (&model.dm.c * p * model.dm.c.transpose())[0] + model.r;
+    let measured = e1.iter().map(|v| v * v).sum::<f64>() / n as f64;
+    assert!(
+        (measured / predicted - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(),
+        "{measured} vs {predicted}"
+    );
+}

@@ -8,6 +8,7 @@
 
 pub mod beam;
 pub mod discrete;
+pub mod expm;
 pub mod modal;
 pub mod presets;
 

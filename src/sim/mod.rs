@@ -4,3 +4,4 @@
 pub mod bolts;
 pub mod tip;
 pub mod tip_eval;
+pub mod tip_force;
