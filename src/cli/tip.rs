@@ -242,7 +242,7 @@ pub struct EstimateArgs {
     #[arg(long, default_value_t = 1000.0)]
     pub rate_hz: f64,
     /// Accelerometer noise σ, m/s² (the `sigma_v_mps2` of the truth CSV's comment line).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 0.6)]
     pub sigma_v_mps2: f64,
     /// Assumed RMS of the unknown force, N.
     #[arg(long, default_value_t = 1.0)]

@@ -206,7 +206,7 @@ impl FromStr for FilterKind {
 /// filter = "sskf"           # sskf | tvkf | gdm
 /// rate_hz = 1000.0          # sample rate, 1 Hz – 50 kHz
 /// sigma_u_n = 1.0           # assumed RMS of the unknown force, N (> 0)
-/// sigma_v_mps2 = 2.0        # accelerometer noise σ, m/s² (> 0)
+/// sigma_v_mps2 = 0.6        # accelerometer noise σ, m/s² (> 0)
 /// model_error_ratio = 1e-3  # q_f/σ_u of the model-error forces (≥ 0)
 /// # n_elements = 5          # override the preset mesh
 /// # modes = 6               # keep only the first k modes
@@ -224,7 +224,8 @@ pub struct TipFilterConfig {
     pub rate_hz: f64,
     /// Assumed RMS of the unknown force, N (> 0).
     pub sigma_u_n: f64,
-    /// Accelerometer noise σ, m/s² (> 0).
+    /// Accelerometer noise σ, m/s² (> 0). Default 0.6: 5 % of the RMS tip acceleration of
+    /// the 1 N chirp on `blade-1m-tip` (`hubwatch simulate tip` prints it).
     pub sigma_v_mps2: f64,
     /// Model-error force intensity relative to σ_u (q_f/σ_u, ≥ 0; SCIENCE §2 uses 1e-3).
     pub model_error_ratio: f64,
@@ -246,7 +247,7 @@ impl Default for TipFilterConfig {
             filter: FilterKind::Sskf,
             rate_hz: 1000.0,
             sigma_u_n: 1.0,
-            sigma_v_mps2: 2.0,
+            sigma_v_mps2: 0.6,
             model_error_ratio: 1e-3,
             n_elements: None,
             modes: None,

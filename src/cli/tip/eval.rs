@@ -10,7 +10,7 @@ use clap::Args;
 use super::plots;
 use crate::kalman::{FilterKind, TipFilterConfig, build, build_from_model};
 use crate::model::{Mismatch, Preset};
-use crate::sim::tip::ExcitationKind;
+use crate::sim::tip::{ExcitationKind, Hold};
 use crate::sim::tip_eval::{Case, CaseResult, Prepared, prepare, score};
 
 /// `hubwatch eval tip`
@@ -28,6 +28,12 @@ pub struct EvalTipArgs {
     /// RNG seed of every truth run.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Force interpolation of the mismatched truth: foh (continuous) or zoh (staircase).
+    #[arg(long, default_value = "foh")]
+    pub truth_hold: Hold,
+    /// Exact sub-steps per sample of the mismatched truth.
+    #[arg(long, default_value_t = 10)]
+    pub truth_oversample: usize,
 }
 
 /// A filter as evaluated: the family plus its drift-control setting.
@@ -126,8 +132,8 @@ impl EvalTipArgs {
         let noises: &[f64] = if self.quick { &[5.0] } else { &[5.0, 1.0] };
         writeln!(
             out,
-            "tip-deflection evaluation: 1 kHz, 40 s, seed {}; mismatched truth = 20 elements, E +1 %, continuous (FOH×10) force;",
-            self.seed
+            "tip-deflection evaluation: 1 kHz, 40 s, seed {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
+            self.seed, self.truth_hold, self.truth_oversample
         )?;
         writeln!(
             out,
@@ -147,6 +153,8 @@ impl EvalTipArgs {
                         case.preset = preset;
                         case.noise_pct = noise_pct;
                         case.seed = self.seed;
+                        case.hold = self.truth_hold;
+                        case.oversample = self.truth_oversample;
                         let p = prepare(&case)
                             .with_context(|| format!("preparing {preset} {excitation}"))?;
                         for &variant in variants {

@@ -37,7 +37,7 @@ pub struct ModelArgs {
     #[arg(long)]
     pub modes: Option<usize>,
     /// Accelerometer noise σ for the gain, m/s².
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 0.6)]
     pub sigma_v_mps2: f64,
     /// Assumed RMS of the unknown force, N.
     #[arg(long, default_value_t = 1.0)]
