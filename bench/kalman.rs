@@ -3,7 +3,8 @@
 //! For each filter: throughput over 2 M steps of a 40 s blade truth record (repeated), and the
 //! per-step latency distribution (p50/p99/p99.9/max, each step timed alone; includes ~20 ns
 //! of `Instant` overhead). Compared in the same run with a naive dynamic-matrix SSKF that
-//! allocates its products every step, and with the static-size SSKF (`SskfN<20>`).
+//! allocates its products every step, and with the static-size SSKF (`SskfN<20>`); then the
+//! cost of one streaming truth sample.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -11,7 +12,8 @@ use std::time::Instant;
 use hubwatch::kalman::{
     FilterKind, FilterModel, Sskf, SskfN, TipFilter, TipFilterConfig, build_from_model,
 };
-use hubwatch::sim::tip::{TipSimConfig, simulate};
+use hubwatch::model::Mismatch;
+use hubwatch::sim::tip::{Hold, TipSimConfig, TipSimulator, simulate};
 use nalgebra::{DMatrix, DVector};
 
 const STEPS: usize = 2_000_000;
@@ -121,4 +123,40 @@ fn main() {
         x: DVector::zeros(model.n_states()),
     };
     measure("sskf (naive, allocating)", &input, |y| naive.step(y));
+    // The streaming truth generator (sensor-sim calls it once per published sample).
+    for (label, cfg) in [
+        (
+            "sim next_sample, 5 el ZOH",
+            TipSimConfig {
+                noise_sigma_mps2: Some(0.6),
+                ..TipSimConfig::default()
+            },
+        ),
+        (
+            "sim next_sample, 20 el FOH×10",
+            TipSimConfig {
+                noise_sigma_mps2: Some(0.6),
+                truth_elements: Some(20),
+                mismatch: Mismatch {
+                    e_pct: 1.0,
+                    ..Mismatch::default()
+                },
+                hold: Hold::Foh,
+                oversample: 10,
+                ..TipSimConfig::default()
+            },
+        ),
+        (
+            "sim next_sample, 5 el at 50 kHz",
+            TipSimConfig {
+                noise_sigma_mps2: Some(0.6),
+                rate_hz: 50_000.0,
+                ..TipSimConfig::default()
+            },
+        ),
+    ] {
+        if let Ok(mut sim) = TipSimulator::new(&cfg) {
+            measure(label, &input, |_| sim.next_sample().accel_mps2);
+        }
+    }
 }

@@ -16,6 +16,7 @@ use crate::sim::tip::{ExcitationKind, Hold, TipSimConfig, TruthRecord, simulate}
 mod eval;
 mod model;
 mod plots;
+mod sensitivity;
 
 pub use eval::EvalTipArgs;
 pub(crate) use model::convergence_table;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use plotters::prelude::*;
 
-use super::eval::Bar;
+use super::sensitivity::Bar;
 use crate::plot::{output_path, register_fonts};
 use crate::sim::tip_eval::CaseResult;
 
