@@ -200,31 +200,42 @@ pub fn read_accel_csv(path: &Path) -> anyhow::Result<(Vec<f64>, Option<Vec<f64>>
     let col_t = names.iter().position(|n| *n == "t_s");
     let mut accel = Vec::new();
     let mut times = Vec::new();
+    let bad = |i: usize, c: usize, v: &str| {
+        anyhow::anyhow!(
+            "{}:{}: field {} = {:?} is not a number",
+            path.display(),
+            i + 1,
+            names[c],
+            v
+        )
+    };
     for (i, line) in lines {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != names.len() {
+        // No per-line allocation: walk the fields once, parse only the columns we need.
+        let (mut n_fields, mut a, mut t) = (0usize, None, None);
+        for (c, field) in line.split(',').enumerate() {
+            n_fields += 1;
+            if c == col_a || Some(c) == col_t {
+                let field = field.trim();
+                let v = field.parse::<f64>().map_err(|_| bad(i, c, field))?;
+                if c == col_a {
+                    a = Some(v);
+                } else {
+                    t = Some(v);
+                }
+            }
+        }
+        if n_fields != names.len() {
             bail!(
                 "{}:{}: expected {} fields, found {}",
                 path.display(),
                 i + 1,
                 names.len(),
-                fields.len()
+                n_fields
             );
         }
-        let parse = |c: usize| {
-            fields[c].parse::<f64>().with_context(|| {
-                format!(
-                    "{}:{}: field {} = {:?} is not a number",
-                    path.display(),
-                    i + 1,
-                    names[c],
-                    fields[c]
-                )
-            })
-        };
-        accel.push(parse(col_a)?);
-        if let Some(c) = col_t {
-            times.push(parse(c)?);
+        accel.push(a.unwrap_or(f64::NAN));
+        if let Some(v) = t {
+            times.push(v);
         }
     }
     Ok((accel, col_t.map(|_| times)))

@@ -69,6 +69,7 @@ impl<const N: usize> TipFilter for SskfN<N> {
         self.tmp.axpy(accel_mps2, &self.gamma, 1.0);
         std::mem::swap(&mut self.x, &mut self.tmp);
         self.counters.steps += 1;
+        debug_assert!(est.deflection_m.is_finite() && est.sigma_m.is_finite());
         Ok(est)
     }
 
