@@ -8,6 +8,21 @@
 //! a non-finite sample is rejected with [`KalmanError::NonFiniteSample`], counted, and leaves
 //! the state untouched; [`TipFilter::skip`] predicts through a missing sample.
 //!
+//! # Live use
+//! ```
+//! use hubwatch::kalman::{TipFilterConfig, build};
+//! let config: TipFilterConfig = toml::from_str("filter = \"sskf\"\nrate_hz = 1000.0").unwrap();
+//! let mut filter = build(&config).unwrap(); // allocates; do it before the loop
+//! for accel_mps2 in [0.1, -0.2, f64::NAN, 0.3] {
+//!     match filter.step(accel_mps2) {
+//!         Ok(est) => assert!(est.deflection_m.is_finite() && est.sigma_m > 0.0),
+//!         Err(_) => { /* counted in filter.counters().rejected; state untouched */ }
+//!     }
+//! }
+//! let _predicted = filter.skip(); // one missing sample (seq gap)
+//! assert_eq!(filter.counters().rejected, 1);
+//! ```
+//!
 //! # Glossary (math names are used inside this module only)
 //! A_d, B_d: ZOH state and input matrices; C, D: accelerometer row and feedthrough;
 //! Q, R, S: process, output and cross covariances; Ã, Q̃: their decorrelated forms;

@@ -9,6 +9,17 @@
 //! Random streams are ChaCha8 seeded by `seed`; channel `c` uses stream 2c for the force and
 //! 2c + 1 for the sensor noise, so channels are independent and each reproducible alone.
 //! Units: s, N, m, m/s, m/s².
+//!
+//! # Streaming use (the sensor simulator)
+//! ```
+//! use hubwatch::sim::tip::{TipSimConfig, TipSimulator};
+//! let config = TipSimConfig { noise_sigma_mps2: Some(0.6), ..TipSimConfig::default() };
+//! let mut sim = TipSimulator::new(&config).unwrap(); // allocates; do it before the loop
+//! for _ in 0..1000 {
+//!     let s = sim.next_sample(); // allocation-free
+//!     assert!(s.accel_mps2.is_finite() && s.deflection_m.is_finite());
+//! }
+//! ```
 
 use nalgebra::DMatrix;
 use rand::SeedableRng;

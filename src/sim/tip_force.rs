@@ -16,7 +16,8 @@ use crate::kalman::biquad::{Band, Butterworth};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ExcitationKind {
-    /// Linear chirp `f_lo_hz → f_hi_hz` over the run, amplitude `amplitude_n`.
+    /// Linear chirp `f_lo_hz → f_hi_hz` over `seconds`, amplitude `amplitude_n`; a stream
+    /// that runs longer restarts the sweep every `seconds`.
     #[default]
     Chirp,
     /// Sine at `sine_hz`, amplitude `amplitude_n`.
@@ -94,6 +95,7 @@ pub(crate) struct ForceGen {
     amplitude_n: f64,
     f_lo_hz: f64,
     sweep_rate_hzps: f64,
+    sweep_s: f64,
     sine_hz: f64,
     impulse_s: f64,
     next_impulse_s: f64,
@@ -130,6 +132,7 @@ impl ForceGen {
             amplitude_n: c.amplitude_n,
             f_lo_hz: c.f_lo_hz,
             sweep_rate_hzps: (c.f_hi_hz - c.f_lo_hz) / c.seconds,
+            sweep_s: c.seconds,
             sine_hz: c.sine_hz,
             impulse_s: c.impulse_s,
             next_impulse_s: 0.0,
@@ -148,6 +151,7 @@ impl ForceGen {
         use std::f64::consts::{PI, TAU};
         match self.kind {
             ExcitationKind::Chirp => {
+                let t_s = t_s % self.sweep_s;
                 self.amplitude_n
                     * (TAU * (self.f_lo_hz * t_s + 0.5 * self.sweep_rate_hzps * t_s * t_s)).sin()
             }

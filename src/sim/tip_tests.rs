@@ -168,3 +168,17 @@ fn bad_config_is_a_typed_error() {
         })
     ));
 }
+
+#[test]
+fn a_long_stream_restarts_the_chirp_instead_of_sweeping_past_the_band() {
+    let c = TipSimConfig {
+        seconds: 2.0,
+        noise_sigma_mps2: Some(0.0),
+        ..Default::default()
+    };
+    let mut sim = TipSimulator::new(&c).unwrap();
+    let first: Vec<f64> = (0..2000).map(|_| sim.next_sample().force_n).collect();
+    let second: Vec<f64> = (0..2000).map(|_| sim.next_sample().force_n).collect();
+    // t mod T is exact for these sample times except for round-off in k·Δt (~1e-15 s).
+    assert!(first.iter().zip(&second).all(|(a, b)| (a - b).abs() < 1e-9));
+}
