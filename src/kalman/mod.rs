@@ -60,7 +60,7 @@ use crate::model::{ModelError, Preset};
 #[non_exhaustive]
 pub enum KalmanError {
     /// The model could not be built or discretised.
-    #[error("model: {0}")]
+    #[error("filter model")]
     Model(#[from] ModelError),
     /// A configuration value is out of range (`field` names it).
     #[error("tip filter config: {field} = {value} is out of range")]
@@ -272,11 +272,59 @@ impl Default for TipFilterConfig {
     }
 }
 
+impl TipFilterConfig {
+    /// Cheap range checks (no model is built), naming the offending key.
+    ///
+    /// # Errors
+    /// [`KalmanError::BadConfig`] with the field name and value.
+    pub fn validate(&self) -> Result<(), KalmanError> {
+        let (lo, hi) = crate::model::discrete::RATE_RANGE_HZ;
+        let checks = [
+            ("rate_hz", self.rate_hz, (lo..=hi).contains(&self.rate_hz)),
+            ("sigma_u_n", self.sigma_u_n, self.sigma_u_n > 0.0),
+            ("sigma_v_mps2", self.sigma_v_mps2, self.sigma_v_mps2 > 0.0),
+            (
+                "model_error_ratio",
+                self.model_error_ratio,
+                self.model_error_ratio >= 0.0,
+            ),
+            (
+                "n_elements",
+                self.n_elements.unwrap_or(1) as f64,
+                self.n_elements.is_none_or(|n| (1..=200).contains(&n)),
+            ),
+            (
+                "modes",
+                self.modes.unwrap_or(1) as f64,
+                self.modes.is_none_or(|k| k >= 1),
+            ),
+            (
+                "calibrate_f1_hz",
+                self.calibrate_f1_hz.unwrap_or(1.0),
+                self.calibrate_f1_hz.is_none_or(|f| f > 0.0),
+            ),
+            (
+                "hp_cutoff_hz",
+                self.hp_cutoff_hz.unwrap_or(0.0),
+                self.hp_cutoff_hz
+                    .is_none_or(|f| f >= 0.0 && f < 0.5 * self.rate_hz),
+            ),
+        ];
+        for (field, value, ok) in checks {
+            if !(ok && value.is_finite()) {
+                return Err(KalmanError::BadConfig { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Designs the configured filter (allocation happens here, never in `step`).
 ///
 /// # Errors
 /// Configuration, model, DARE and inversion errors.
 pub fn build(config: &TipFilterConfig) -> Result<Box<dyn TipFilter>, KalmanError> {
+    config.validate()?;
     let model = FilterModel::new(config)?;
     build_from_model(config, &model)
 }

@@ -37,7 +37,7 @@ pub use super::tip_force::{ExcitationKind, Hold};
 #[non_exhaustive]
 pub enum SimError {
     /// The truth model could not be built.
-    #[error("truth model: {0}")]
+    #[error("truth model")]
     Model(#[from] ModelError),
     /// A configuration value is out of range (`field` names it).
     #[error("tip simulation: {field} = {value} is out of range")]
@@ -123,6 +123,33 @@ impl Default for TipSimConfig {
     }
 }
 
+impl TipSimConfig {
+    /// Range checks (no model is built), naming the offending key.
+    ///
+    /// # Errors
+    /// [`SimError::BadConfig`] with the field name and value.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let checks = [
+            ("rate_hz", self.rate_hz, self.rate_hz > 0.0),
+            ("seconds", self.seconds, self.seconds > 0.0),
+            ("noise_pct", self.noise_pct, self.noise_pct >= 0.0),
+            ("amplitude_n", self.amplitude_n, self.amplitude_n >= 0.0),
+            ("impulse_s", self.impulse_s, self.impulse_s > 0.0),
+            (
+                "oversample",
+                self.oversample as f64,
+                self.oversample >= 1 && self.oversample <= 1000,
+            ),
+        ];
+        for (field, value, ok) in checks {
+            if !(ok && value.is_finite()) {
+                return Err(SimError::BadConfig { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One output sample of the truth run.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TruthSample {
@@ -182,23 +209,7 @@ impl TipSimulator {
     /// [`SimError::BadConfig`] for out-of-range values, model errors,
     /// [`SimError::NonProportionalDamping`].
     pub fn new(config: &TipSimConfig) -> Result<Self, SimError> {
-        let checks = [
-            ("rate_hz", config.rate_hz, config.rate_hz > 0.0),
-            ("seconds", config.seconds, config.seconds > 0.0),
-            ("noise_pct", config.noise_pct, config.noise_pct >= 0.0),
-            ("amplitude_n", config.amplitude_n, config.amplitude_n >= 0.0),
-            ("impulse_s", config.impulse_s, config.impulse_s > 0.0),
-            (
-                "oversample",
-                config.oversample as f64,
-                config.oversample >= 1 && config.oversample <= 1000,
-            ),
-        ];
-        for (field, value, ok) in checks {
-            if !(ok && value.is_finite()) {
-                return Err(SimError::BadConfig { field, value });
-            }
-        }
+        config.validate()?;
         let spec = truth_spec(config);
         let mut sim = Self::from_spec(&spec, config)?;
         sim.sigma_v_mps2 = match config.noise_sigma_mps2 {

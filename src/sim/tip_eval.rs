@@ -13,10 +13,10 @@ use crate::model::{Mismatch, Preset};
 #[non_exhaustive]
 pub enum EvalError {
     /// The truth simulation failed.
-    #[error("truth: {0}")]
+    #[error("truth simulation")]
     Sim(#[from] SimError),
     /// The filter could not be built or stepped.
-    #[error("filter: {0}")]
+    #[error("filter")]
     Kalman(#[from] KalmanError),
 }
 
