@@ -239,9 +239,9 @@ mod tests {
     #[test]
     #[allow(clippy::needless_range_loop)]
     fn fe_frequencies_converge_from_above_at_order_four() {
-        let ns = [1usize, 2, 3, 5, 10, 20];
-        let table: Vec<[f64; 4]> = ns.iter().map(|&n| relative_errors(n)).collect();
-        for (row, &n) in table.iter().zip(&ns) {
+        let all: Vec<usize> = (1..=20).collect();
+        let every: Vec<[f64; 4]> = all.iter().map(|&n| relative_errors(n)).collect();
+        for (row, &n) in every.iter().zip(&all) {
             for (mode, e) in row.iter().enumerate() {
                 if e.is_nan() {
                     continue;
@@ -255,6 +255,19 @@ mod tests {
                 );
             }
         }
+        // Falling with N for every mode once resolved (N ≥ mode number).
+        for mode in 0..4 {
+            for n in (mode + 1)..20 {
+                assert!(
+                    every[n][mode] < every[n - 1][mode],
+                    "mode {} not falling at N={}",
+                    mode + 1,
+                    n + 1
+                );
+            }
+        }
+        let ns = [1usize, 2, 3, 5, 10, 20];
+        let table: Vec<[f64; 4]> = ns.iter().map(|&n| every[n - 1]).collect();
         // Order from N = 5 → 10 (h halves); modes 1–2 are well resolved there. Mode 1 at 20
         // elements is ~1e-9, close to round-off, so 10 → 20 is fitted for modes 3–4.
         let p = |a: f64, b: f64| (a / b).log2();

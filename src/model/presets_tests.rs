@@ -122,3 +122,27 @@ fn modal_reduction_keeps_frequencies_and_uses_the_consistent_feedthrough() {
         Err(ModelError::BadModeCount { .. })
     ));
 }
+
+/// SCIENCE §2: at 1 kHz the blade's top mode has ω_maxΔt ≈ 16, so the first-order
+/// Q_d ≈ GQ_cGᵀΔt is off by ~34× the Frobenius norm of the Van Loan Q_d, and the Euler
+/// map I + A_cΔt is unstable.
+#[test]
+fn first_order_process_noise_fails_on_the_blade_at_1_khz() {
+    let sys = Preset::Blade1mTip.spec().second_order().unwrap();
+    let cm = ContinuousModel::from_second_order(&sys).unwrap();
+    let dt = 1e-3;
+    let g = nalgebra::DMatrix::from_column_slice(cm.b.len(), 1, cm.b.as_slice());
+    let gqg = &g * g.transpose();
+    let (_, qd) = crate::model::van_loan(&cm.a, &gqg, dt).unwrap();
+    let ratio = (&gqg * dt - &qd).norm() / qd.norm();
+    // SCIENCE quotes "34×" (2 significant figures, G unstated); G = B_c gives 34.5 here
+    // (G = B_all gives 35.0), so the band is the quoted value ± its last digit.
+    assert!((33.5..=35.5).contains(&ratio), "{ratio}");
+    let euler = nalgebra::DMatrix::identity(20, 20) + &cm.a * dt;
+    let radius = euler
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    assert!(radius > 10.0, "{radius}");
+}
