@@ -182,3 +182,23 @@ fn a_long_stream_restarts_the_chirp_instead_of_sweeping_past_the_band() {
     // t mod T is exact for these sample times except for round-off in k·Δt (~1e-15 s).
     assert!(first.iter().zip(&second).all(|(a, b)| (a - b).abs() < 1e-9));
 }
+
+#[test]
+fn sim_config_round_trips_through_toml_and_rejects_typos() {
+    let c = TipSimConfig {
+        excitation: ExcitationKind::Impulses,
+        hold: Hold::Foh,
+        truth_elements: Some(20),
+        ..Default::default()
+    };
+    let text = toml::to_string(&c).unwrap();
+    assert_eq!(toml::from_str::<TipSimConfig>(&text).unwrap(), c);
+    let partial: TipSimConfig =
+        toml::from_str("preset = \"blade-1m\"\nexcitation = \"random\"\n[mismatch]\ne_pct = 1.0\n")
+            .unwrap();
+    assert_eq!(
+        (partial.preset, partial.excitation, partial.mismatch.e_pct),
+        (Preset::Blade1m, ExcitationKind::Random, 1.0)
+    );
+    assert!(toml::from_str::<TipSimConfig>("noise_percent = 5.0\n").is_err());
+}
