@@ -141,9 +141,18 @@ fn doubling(
     q: &DMatrix<f64>,
     r: f64,
 ) -> Result<(DMatrix<f64>, usize), KalmanError> {
+    doubling_g(a, c.transpose() * c / r, q)
+}
+
+/// The doubling iteration with G₀ = HᵀR⁻¹H given (any number of outputs).
+pub(crate) fn doubling_g(
+    a: &DMatrix<f64>,
+    g0: DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> Result<(DMatrix<f64>, usize), KalmanError> {
     let n = a.nrows();
     let mut ak = a.transpose();
-    let mut gk = c.transpose() * c / r;
+    let mut gk = g0;
     let mut hk = q.clone();
     let id = DMatrix::<f64>::identity(n, n);
     for it in 1..=MAX_DOUBLINGS {

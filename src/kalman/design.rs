@@ -32,6 +32,8 @@ pub struct FilterModel {
     pub freq_hz: Vec<f64>,
     /// Sensor noise σ_v used, m/s².
     pub sigma_v_mps2: f64,
+    /// Force RMS σ_u used, N.
+    pub sigma_u_n: f64,
     /// Modal balancing transform T (x_m = T x = [η; η'/ω]) and its inverse, for the DARE.
     pub modal_balance: Option<(DMatrix<f64>, DMatrix<f64>)>,
 }
@@ -140,6 +142,7 @@ impl FilterModel {
             vel_scale,
             freq_hz,
             sigma_v_mps2,
+            sigma_u_n,
             modal_balance: None,
         }
     }

@@ -32,6 +32,7 @@
 pub mod biquad;
 pub mod dare;
 pub mod design;
+pub mod dmakf;
 pub mod fixed;
 pub mod gdm;
 pub mod metrics;
@@ -48,6 +49,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 pub use design::FilterModel;
+pub use dmakf::DmAkf;
 pub use fixed::SskfN;
 pub use gdm::Gdm;
 pub use sskf::Sskf;
@@ -105,8 +107,8 @@ pub enum KalmanError {
         /// The feedthrough.
         d: f64,
     },
-    /// The filter name is not sskf, tvkf or gdm.
-    #[error("unknown filter (expected sskf, tvkf or gdm)")]
+    /// The filter name is not sskf, tvkf, gdm or dm-akf.
+    #[error("unknown filter (expected sskf, tvkf, gdm or dm-akf)")]
     UnknownFilter,
 }
 
@@ -177,11 +179,18 @@ pub enum FilterKind {
     Tvkf,
     /// Gillijns–De Moor input-state inversion with drift control.
     Gdm,
+    /// Augmented (force random-walk) filter with a dummy displacement measurement.
+    DmAkf,
 }
 
 impl FilterKind {
     /// All kinds.
-    pub const ALL: [FilterKind; 3] = [FilterKind::Sskf, FilterKind::Tvkf, FilterKind::Gdm];
+    pub const ALL: [FilterKind; 4] = [
+        FilterKind::Sskf,
+        FilterKind::Tvkf,
+        FilterKind::Gdm,
+        FilterKind::DmAkf,
+    ];
 
     /// The name used on the command line and in TOML.
     #[must_use]
@@ -190,6 +199,7 @@ impl FilterKind {
             FilterKind::Sskf => "sskf",
             FilterKind::Tvkf => "tvkf",
             FilterKind::Gdm => "gdm",
+            FilterKind::DmAkf => "dm-akf",
         }
     }
 }
@@ -227,6 +237,8 @@ impl FromStr for FilterKind {
 /// # modes = 6               # keep only the first k modes
 /// # calibrate_f1_hz = 5.9   # model updating: fit E to this f1
 /// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
+/// input_walk_n = 3.0        # DM-AKF force random-walk σ per sample, N
+/// dummy_sigma_m = 0.1       # DM-AKF dummy-deflection σ, m (4–10× the expected peak)
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -250,6 +262,10 @@ pub struct TipFilterConfig {
     pub modes: Option<usize>,
     /// Model updating: scale E so that the first natural frequency is this, Hz.
     pub calibrate_f1_hz: Option<f64>,
+    /// DM-AKF: σ of the force random walk per sample, N (> 0).
+    pub input_walk_n: f64,
+    /// DM-AKF: σ of the dummy zero-deflection measurement, m (> 0; 4–10× the expected peak).
+    pub dummy_sigma_m: f64,
     /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
     /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
     pub hp_cutoff_hz: Option<f64>,
@@ -267,6 +283,8 @@ impl Default for TipFilterConfig {
             n_elements: None,
             modes: None,
             calibrate_f1_hz: None,
+            input_walk_n: 3.0,
+            dummy_sigma_m: 0.1,
             hp_cutoff_hz: None,
         }
     }
@@ -351,5 +369,10 @@ pub fn build_from_model(
                 (cutoff > 0.0).then_some(cutoff),
             )?)
         }
+        FilterKind::DmAkf => Box::new(DmAkf::new(
+            model,
+            config.input_walk_n,
+            config.dummy_sigma_m,
+        )?),
     })
 }

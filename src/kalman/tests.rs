@@ -227,3 +227,28 @@ fn two_dof_innovations_are_white_only_with_the_cross_covariance() {
         "{measured} vs {predicted}"
     );
 }
+
+#[test]
+fn dm_akf_dare_is_solved_and_its_drift_is_bounded() {
+    let model = FilterModel::new(&TipFilterConfig::default()).unwrap();
+    let mut f = DmAkf::new(&model, 3.0, 0.1).unwrap();
+    // Same bound as the SSKF's DARE (SCIENCE §10), in the unit-variance coordinates it is
+    // solved in.
+    assert!(f.dare_residual() <= 1e-9, "{:e}", f.dare_residual());
+    // A constant acceleration offset (sensor bias) makes GDM's estimate ramp without bound;
+    // the dummy measurement keeps the DM-AKF's deflection bounded: after 60 s at 1 kHz it
+    // settles instead of growing (change over the last 10 s below 1 % of its value).
+    let mut d = Vec::new();
+    for _ in 0..60_000 {
+        d.push(f.step(0.1).unwrap().deflection_m);
+    }
+    let (late, end) = (d[50_000], d[59_999]);
+    assert!(
+        end.is_finite() && (end - late).abs() <= 0.01 * end.abs().max(1e-9),
+        "{late} → {end}"
+    );
+    assert!(matches!(
+        DmAkf::new(&model, 0.0, 0.1),
+        Err(KalmanError::BadConfig { .. })
+    ));
+}

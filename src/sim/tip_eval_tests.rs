@@ -73,3 +73,26 @@ fn sskf_impulse_chain_scores_as_achieved() {
     assert_pinned(m.nrmse_pct, 11.84, "sskf matched impulse nrmse");
     assert_pinned(x.nrmse_pct, 16.45, "sskf mismatched impulse nrmse");
 }
+
+#[test]
+fn dm_akf_meets_the_targets_in_real_time_except_two() {
+    // The causal DM-AKF (no high-pass, drift held by the dummy displacement measurement,
+    // default input_walk_n = 3 N, dummy_sigma_m = 0.1 m, not tuned to these runs).
+    let chirp_m = scores(ExcitationKind::Chirp, FilterKind::DmAkf, true);
+    let chirp_x = scores(ExcitationKind::Chirp, FilterKind::DmAkf, false);
+    let imp_m = scores(ExcitationKind::Impulses, FilterKind::DmAkf, true);
+    let imp_x = scores(ExcitationKind::Impulses, FilterKind::DmAkf, false);
+    assert!(
+        chirp_m.peak_pct.abs() <= 1.0 && chirp_m.nrmse_pct <= 4.0,
+        "{chirp_m:?}"
+    );
+    assert!(chirp_x.nrmse_pct <= 9.0, "{chirp_x:?}");
+    assert!(imp_m.peak_pct.abs() <= 1.0, "{imp_m:?}");
+    assert!(
+        imp_x.peak_pct.abs() <= 4.0 && imp_x.nrmse_pct <= 9.0,
+        "{imp_x:?}"
+    );
+    // Misses: mismatched chirp peak −1.02 % (≤ 1 %) and matched impulse NRMSE 4.66 % (≤ 4 %).
+    assert_pinned(chirp_x.peak_pct, -1.02, "dm-akf mismatched chirp peak");
+    assert_pinned(imp_m.nrmse_pct, 4.66, "dm-akf matched impulse nrmse");
+}

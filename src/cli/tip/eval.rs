@@ -46,6 +46,8 @@ pub(super) enum Variant {
     Gdm,
     /// GDM without the causal high-pass (offline; drift removed by the scoring band).
     GdmOffline,
+    /// Augmented filter with a dummy displacement measurement (real time, no high-pass).
+    DmAkf,
 }
 
 impl Variant {
@@ -55,6 +57,7 @@ impl Variant {
             Variant::Tvkf => "tvkf",
             Variant::Gdm => "gdm",
             Variant::GdmOffline => "gdm-offline",
+            Variant::DmAkf => "dm-akf",
         }
     }
 
@@ -63,6 +66,7 @@ impl Variant {
             Variant::Sskf => FilterKind::Sskf,
             Variant::Tvkf => FilterKind::Tvkf,
             Variant::Gdm | Variant::GdmOffline => FilterKind::Gdm,
+            Variant::DmAkf => FilterKind::DmAkf,
         };
         case.hp_cutoff_hz = if self == Variant::GdmOffline {
             Some(0.0)
@@ -121,7 +125,12 @@ impl EvalTipArgs {
             ]
         };
         let variants: &[Variant] = if self.quick {
-            &[Variant::Sskf, Variant::Gdm, Variant::GdmOffline]
+            &[
+                Variant::Sskf,
+                Variant::Gdm,
+                Variant::GdmOffline,
+                Variant::DmAkf,
+            ]
         } else {
             &[
                 Variant::Sskf,
@@ -273,7 +282,12 @@ impl EvalTipArgs {
         ];
         for (label, e, matched, peak, bound) in checks {
             let mut cells = Vec::new();
-            for v in [Variant::Sskf, Variant::Gdm, Variant::GdmOffline] {
+            for v in [
+                Variant::Sskf,
+                Variant::Gdm,
+                Variant::GdmOffline,
+                Variant::DmAkf,
+            ] {
                 if let Some(r) = find(e, v, matched) {
                     let x = if peak {
                         r.result.band.peak_pct
@@ -293,22 +307,27 @@ impl EvalTipArgs {
         }
         for (label, e) in [("chirp NRMSE", ExcitationKind::Chirp)] {
             for (m, bound) in [(true, 4.0), (false, 9.0)] {
-                let cells: Vec<String> = [Variant::Sskf, Variant::Gdm, Variant::GdmOffline]
-                    .iter()
-                    .filter_map(|v| find(e, *v, m))
-                    .map(|r| {
-                        format!(
-                            "{} {:.2} % {}",
-                            r.variant.name(),
-                            r.result.band.nrmse_pct,
-                            if r.result.band.nrmse_pct <= bound {
-                                "meets"
-                            } else {
-                                "MISSES"
-                            }
-                        )
-                    })
-                    .collect();
+                let cells: Vec<String> = [
+                    Variant::Sskf,
+                    Variant::Gdm,
+                    Variant::GdmOffline,
+                    Variant::DmAkf,
+                ]
+                .iter()
+                .filter_map(|v| find(e, *v, m))
+                .map(|r| {
+                    format!(
+                        "{} {:.2} % {}",
+                        r.variant.name(),
+                        r.result.band.nrmse_pct,
+                        if r.result.band.nrmse_pct <= bound {
+                            "meets"
+                        } else {
+                            "MISSES"
+                        }
+                    )
+                })
+                .collect();
                 writeln!(
                     out,
                     "  {label}, {} (≤ {bound} %): {}",
@@ -317,7 +336,7 @@ impl EvalTipArgs {
                 )?;
             }
         }
-        let cost: Vec<String> = [Variant::Sskf, Variant::Tvkf, Variant::Gdm]
+        let cost: Vec<String> = [Variant::Sskf, Variant::Tvkf, Variant::Gdm, Variant::DmAkf]
             .iter()
             .filter_map(|v| {
                 rows.iter()

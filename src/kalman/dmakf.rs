@@ -1,0 +1,217 @@
+//! Augmented Kalman filter with a dummy displacement measurement (DM-AKF, Naets et al.
+//! 2015): real-time joint input-state estimation without the phase lead of a high-pass.
+//!
+//! Math note: z = [x; u] with a random-walk force u' = u + η, Var η = q_u (per sample):
+//! A_a = [[A_d, B_d], [0, 1]], Q_a = blockdiag(Q_m, q_u). Two outputs: the accelerometer
+//! y = [C, D]z + v and the dummy 0 = [d_row, 0]z + v_d with σ_d at the *dynamic* deflection
+//! amplitude (SCIENCE §3: 4–10× the peak). The dummy row makes the static mode (the invariant
+//! zero at z = 1 that lets GDM drift) observable, so a steady-state gain exists; it is solved
+//! by the same doubling DARE with G₀ = HᵀR⁻¹H. Per sample:
+//! e = [y − h_a·z⁻, −d_a·z⁻], z⁺ = z⁻ + Ke, z⁻' = A_a z⁺ = Φz⁻ + Γy with Φ = A_a(I − KH).
+
+use nalgebra::{DMatrix, DVector};
+
+use super::dare::{DARE_RESIDUAL_MAX, doubling_g};
+use super::design::FilterModel;
+use super::{FilterCounters, FilterKind, KalmanError, TipEstimate, TipFilter, check_sample};
+
+/// The dummy-measurement augmented filter.
+#[derive(Debug, Clone)]
+pub struct DmAkf {
+    phi: DMatrix<f64>,
+    gamma: DVector<f64>,
+    a_a: DMatrix<f64>,
+    h_acc: DVector<f64>,
+    d_a: DVector<f64>,
+    v_a: DVector<f64>,
+    /// d_a·K and v_a·K for the two innovations.
+    d_k: [f64; 2],
+    v_k: [f64; 2],
+    k_acc: DVector<f64>,
+    sigma_m: f64,
+    residual: f64,
+    z: DVector<f64>,
+    tmp: DVector<f64>,
+    counters: FilterCounters,
+}
+
+impl DmAkf {
+    /// Designs the filter for a force random walk of σ `input_walk_n` per sample and a dummy
+    /// deflection measurement of σ `dummy_sigma_m`.
+    ///
+    /// # Errors
+    /// [`KalmanError::BadConfig`] for non-positive σs, DARE failures.
+    pub fn new(
+        model: &FilterModel,
+        input_walk_n: f64,
+        dummy_sigma_m: f64,
+    ) -> Result<Self, KalmanError> {
+        for (field, value) in [
+            ("input_walk_n", input_walk_n),
+            ("dummy_sigma_m", dummy_sigma_m),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(KalmanError::BadConfig { field, value });
+            }
+        }
+        let n = model.n_states();
+        let na = n + 1;
+        let dm = &model.dm;
+        let mut a_a = DMatrix::zeros(na, na);
+        a_a.view_mut((0, 0), (n, n)).copy_from(&dm.a);
+        a_a.view_mut((0, n), (n, 1)).copy_from(&dm.b);
+        a_a[(n, n)] = 1.0;
+        // Model-error forces only (the unknown force is now a state): Q − σ_u²B_dB_dᵀ.
+        let q_m = &model.q - &dm.b * dm.b.transpose() * (model.sigma_u_n * model.sigma_u_n);
+        let mut q_a = DMatrix::zeros(na, na);
+        q_a.view_mut((0, 0), (n, n)).copy_from(&q_m);
+        q_a[(n, n)] = input_walk_n * input_walk_n;
+        let mut h = DMatrix::zeros(2, na);
+        h.view_mut((0, 0), (1, n)).copy_from(&dm.c);
+        h[(0, n)] = dm.d;
+        h.view_mut((1, 0), (1, n)).copy_from(&dm.d_row);
+        let r_inv = DMatrix::from_diagonal(&DVector::from_row_slice(&[
+            1.0 / (model.sigma_v_mps2 * model.sigma_v_mps2),
+            1.0 / (dummy_sigma_m * dummy_sigma_m),
+        ]));
+        // Solve in the modal-balanced coordinates of the beam (force state unscaled).
+        let (t, t_inv) = match &model.modal_balance {
+            Some((t, ti)) => {
+                let mut ta = DMatrix::identity(na, na);
+                let mut tia = DMatrix::identity(na, na);
+                ta.view_mut((0, 0), (n, n)).copy_from(t);
+                tia.view_mut((0, 0), (n, n)).copy_from(ti);
+                (ta, tia)
+            }
+            None => (DMatrix::identity(na, na), DMatrix::identity(na, na)),
+        };
+        let r = DMatrix::from_diagonal(&DVector::from_row_slice(&[
+            model.sigma_v_mps2 * model.sigma_v_mps2,
+            dummy_sigma_m * dummy_sigma_m,
+        ]));
+        // Two passes: the force state's variance (N²) is many decades from the modal states',
+        // so after a first solve every state is rescaled to unit prior variance and the DARE
+        // is solved and checked again there (a diagonal balancing from the solution itself).
+        let solve =
+            |t: &DMatrix<f64>, t_inv: &DMatrix<f64>| -> Result<(DMatrix<f64>, f64), KalmanError> {
+                let (a_s, h_s, q_s) = (t * &a_a * t_inv, &h * t_inv, t * &q_a * t.transpose());
+                let (p_s, _) = doubling_g(&a_s, h_s.transpose() * &r_inv * &h_s, &q_s)?;
+                let res = residual(&a_s, &h_s, &q_s, &r, &p_s)?;
+                Ok((t_inv * p_s * t_inv.transpose(), res))
+            };
+        let (p1, _) = solve(&t, &t_inv)?;
+        let p1_s = &t * &p1 * t.transpose();
+        let scale = DVector::from_fn(na, |i, _| 1.0 / p1_s[(i, i)].max(f64::MIN_POSITIVE).sqrt());
+        let t2 = DMatrix::from_diagonal(&scale) * &t;
+        let t2_inv = &t_inv * DMatrix::from_diagonal(&scale.map(|v| 1.0 / v));
+        let (p, residual) = solve(&t2, &t2_inv)?;
+        if residual.is_nan() || residual > DARE_RESIDUAL_MAX {
+            return Err(KalmanError::DareResidual { residual });
+        }
+        let p = (&p + p.transpose()) * 0.5;
+        let s = &h * &p * h.transpose() + &r;
+        let s_inv = s.try_inverse().ok_or(KalmanError::DareDiverged)?;
+        let k = &p * h.transpose() * s_inv;
+        let phi = &a_a * (DMatrix::identity(na, na) - &k * &h);
+        let gamma = (&a_a * &k).column(0).into_owned();
+        let mut d_a = DVector::zeros(na);
+        d_a.rows_mut(0, n).copy_from(&dm.d_row.transpose());
+        let mut v_a = DVector::zeros(na);
+        v_a.rows_mut(0, n).copy_from(&dm.v_row.transpose());
+        let dk = d_a.transpose() * &k;
+        let vk = v_a.transpose() * &k;
+        let p_post = &p - &k * &h * &p;
+        let var = (d_a.transpose() * &p_post * &d_a)[(0, 0)];
+        Ok(Self {
+            phi,
+            gamma,
+            a_a,
+            h_acc: h.row(0).transpose(),
+            d_k: [dk[(0, 0)], dk[(0, 1)]],
+            v_k: [vk[(0, 0)], vk[(0, 1)]],
+            k_acc: k.column(0).into_owned(),
+            d_a,
+            v_a,
+            sigma_m: var.max(0.0).sqrt(),
+            residual,
+            z: DVector::zeros(na),
+            tmp: DVector::zeros(na),
+            counters: FilterCounters::default(),
+        })
+    }
+
+    /// Relative DARE residual in the (modal-balanced) coordinates it was solved in.
+    #[must_use]
+    pub fn dare_residual(&self) -> f64 {
+        self.residual
+    }
+
+    /// Estimated force of the last update, N.
+    #[must_use]
+    pub fn force_n(&self) -> f64 {
+        self.z[self.z.len() - 1]
+    }
+}
+
+/// ‖A(P − PHᵀ(HPHᵀ + R)⁻¹HP)Aᵀ + Q − P‖_F / ‖P‖_F.
+fn residual(
+    a: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> Result<f64, KalmanError> {
+    let s = h * p * h.transpose() + r;
+    let s_inv = s.try_inverse().ok_or(KalmanError::DareDiverged)?;
+    let p_post = p - p * h.transpose() * s_inv * h * p;
+    Ok((a * p_post * a.transpose() + q - p).norm() / p.norm())
+}
+
+impl TipFilter for DmAkf {
+    fn step(&mut self, accel_mps2: f64) -> Result<TipEstimate, KalmanError> {
+        check_sample(accel_mps2, &mut self.counters)?;
+        let e_acc = accel_mps2 - self.h_acc.dot(&self.z);
+        let e_dummy = -self.d_a.dot(&self.z);
+        let est = TipEstimate {
+            deflection_m: self.d_a.dot(&self.z) + self.d_k[0] * e_acc + self.d_k[1] * e_dummy,
+            velocity_mps: self.v_a.dot(&self.z) + self.v_k[0] * e_acc + self.v_k[1] * e_dummy,
+            sigma_m: self.sigma_m,
+            innovation_mps2: e_acc,
+        };
+        self.tmp.gemv(1.0, &self.phi, &self.z, 0.0);
+        self.tmp.axpy(accel_mps2, &self.gamma, 1.0);
+        std::mem::swap(&mut self.z, &mut self.tmp);
+        self.counters.steps += 1;
+        debug_assert!(est.deflection_m.is_finite() && est.sigma_m.is_finite());
+        Ok(est)
+    }
+
+    fn skip(&mut self) -> TipEstimate {
+        let est = TipEstimate {
+            deflection_m: self.d_a.dot(&self.z),
+            velocity_mps: self.v_a.dot(&self.z),
+            sigma_m: self.sigma_m,
+            innovation_mps2: 0.0,
+        };
+        self.tmp.gemv(1.0, &self.a_a, &self.z, 0.0);
+        std::mem::swap(&mut self.z, &mut self.tmp);
+        self.counters.skipped += 1;
+        est
+    }
+
+    fn reset(&mut self) {
+        self.z.fill(0.0);
+    }
+
+    fn counters(&self) -> FilterCounters {
+        self.counters
+    }
+
+    fn kind(&self) -> FilterKind {
+        FilterKind::DmAkf
+    }
+
+    fn gain(&self) -> Option<&DVector<f64>> {
+        Some(&self.k_acc)
+    }
+}
