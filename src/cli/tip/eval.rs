@@ -137,6 +137,7 @@ impl EvalTipArgs {
                 Variant::Tvkf,
                 Variant::Gdm,
                 Variant::GdmOffline,
+                Variant::DmAkf,
             ]
         };
         let noises: &[f64] = if self.quick { &[5.0] } else { &[5.0, 1.0] };
@@ -365,6 +366,8 @@ impl EvalTipArgs {
             (ExcitationKind::Chirp, Variant::GdmOffline),
             (ExcitationKind::Impulses, Variant::GdmOffline),
             (ExcitationKind::Impulses, Variant::Sskf),
+            (ExcitationKind::Impulses, Variant::DmAkf),
+            (ExcitationKind::Chirp, Variant::DmAkf),
         ] {
             if let Some(r) = rows.iter().find(|r| {
                 r.preset == Preset::Blade1mTip

@@ -39,7 +39,7 @@ pub(super) fn sensitivity(
     )?;
     writeln!(out, "|---|---|---|---|---|---|")?;
     let mut all = Vec::new();
-    for variant in [Variant::Sskf, Variant::GdmOffline] {
+    for variant in [Variant::Sskf, Variant::GdmOffline, Variant::DmAkf] {
         let run_with = |mismatch: Mismatch, noise_pct: f64| -> anyhow::Result<f64> {
             let mut case = Case::science(ExcitationKind::Chirp, FilterKind::Sskf, false);
             case.preset = Preset::Blade1m;
