@@ -1,11 +1,12 @@
 //! Kalman filters for blade-tip deflection from one accelerometer with an unknown input force.
 //!
-//! Three filters share the [`TipFilter`] trait and are built from a [`TipFilterConfig`]
+//! Four filters share the [`TipFilter`] trait and are built from a [`TipFilterConfig`]
 //! (the `[tip]` section of `hubwatch.toml`) by [`build`]:
-//! [`Sskf`] (steady-state, DARE gain, drift-free), [`Tvkf`] (time-varying, Joseph form) and
+//! [`Sskf`] (steady-state, DARE gain, drift-free), [`Tvkf`] (time-varying, Joseph form),
 //! [`Gdm`] (joint input-state inversion with a drift-control high-pass; refuses
-//! non-minimum-phase pairs). A step takes one acceleration sample (m/s²) and allocates nothing;
-//! a non-finite sample is rejected with [`KalmanError::NonFiniteSample`], counted, and leaves
+//! non-minimum-phase pairs) and [`DmAkf`] (augmented force state plus a dummy displacement
+//! measurement: real time, no high-pass). [`SskfN`] is the SSKF with static sizes.
+//! A step takes one acceleration sample (m/s²) and allocates nothing; a non-finite sample is rejected with [`KalmanError::NonFiniteSample`], counted, and leaves
 //! the state untouched; [`TipFilter::skip`] predicts through a missing sample.
 //!
 //! # Live use
