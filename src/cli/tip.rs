@@ -247,7 +247,7 @@ pub struct EstimateArgs {
     /// Model preset.
     #[arg(long, default_value = "blade-1m-tip")]
     pub preset: Preset,
-    /// Filter: sskf, tvkf, gdm (alias aug).
+    /// Filter: sskf, tvkf, gdm (alias aug), dm-akf.
     #[arg(long, default_value = "sskf")]
     pub filter: FilterKind,
     /// Sample rate of the input, Hz.
@@ -265,6 +265,12 @@ pub struct EstimateArgs {
     /// Model updating: fit E to this first natural frequency, Hz.
     #[arg(long)]
     pub calibrate_f1_hz: Option<f64>,
+    /// DM-AKF force random-walk σ per sample, N.
+    #[arg(long, default_value_t = 3.0)]
+    pub input_walk_n: f64,
+    /// DM-AKF dummy zero-deflection measurement σ, m (4–10× the expected peak).
+    #[arg(long, default_value_t = 0.1)]
+    pub dummy_sigma_m: f64,
     /// Input CSV with an accel_mps2 column.
     #[arg(long = "in")]
     pub input: PathBuf,
@@ -287,6 +293,8 @@ impl EstimateArgs {
             sigma_v_mps2: self.sigma_v_mps2,
             hp_cutoff_hz: self.hp_cutoff_hz,
             calibrate_f1_hz: self.calibrate_f1_hz,
+            input_walk_n: self.input_walk_n,
+            dummy_sigma_m: self.dummy_sigma_m,
             ..TipFilterConfig::default()
         };
         let (accel, times) = read_accel_csv(&self.input)?;
@@ -411,6 +419,8 @@ mod tests {
             sigma_u_n: 1.0,
             hp_cutoff_hz: None,
             calibrate_f1_hz: None,
+            input_walk_n: 3.0,
+            dummy_sigma_m: 0.1,
             input: truth.clone(),
             out: tip.clone(),
         };

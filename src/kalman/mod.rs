@@ -229,7 +229,7 @@ impl FromStr for FilterKind {
 /// ```toml
 /// [tip]
 /// preset = "blade-1m-tip"   # lab-beam | blade-1m | blade-1m-tip | smd-2dof
-/// filter = "sskf"           # sskf | tvkf | gdm
+/// filter = "sskf"           # sskf | tvkf | gdm | dm-akf
 /// rate_hz = 1000.0          # sample rate, 1 Hz – 50 kHz
 /// sigma_u_n = 1.0           # assumed RMS of the unknown force, N (> 0)
 /// sigma_v_mps2 = 0.6        # accelerometer noise σ, m/s² (> 0)
