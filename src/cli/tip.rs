@@ -1,61 +1,445 @@
-//! Tip-deflection subcommands: `model`, `simulate tip`, `estimate`, `eval tip`.
+//! Tip-deflection subcommands: `model` (and `model calibrate`), `simulate tip`, `estimate`,
+//! `eval tip`. The science is in [`crate::model`], [`crate::kalman`] and [`crate::sim`];
+//! this file parses arguments, does file I/O and timing, and prints reports.
 
 use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
+use anyhow::{Context, bail};
 use clap::Args;
 
-/// `hubwatch model`
-#[derive(Debug, Args)]
-pub struct ModelArgs {}
+use crate::kalman::{FilterKind, FilterModel, TipFilterConfig, build_from_model};
+use crate::model::{Mismatch, Preset};
+use crate::sim::tip::{ExcitationKind, Hold, TipSimConfig, TruthRecord, simulate};
 
-impl ModelArgs {
-    /// Runs the command.
-    ///
-    /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch model` is not built yet")
-    }
-}
+mod eval;
+mod model;
+mod plots;
+mod sensitivity;
+
+pub use eval::EvalTipArgs;
+pub(crate) use model::convergence_table;
+pub use model::{CalibrateArgs, ModelAction, ModelArgs};
 
 /// `hubwatch simulate tip`
 #[derive(Debug, Args)]
-pub struct SimulateTipArgs {}
+pub struct SimulateTipArgs {
+    /// Preset the truth is derived from.
+    #[arg(long, default_value = "blade-1m-tip")]
+    pub preset: Preset,
+    /// Excitation: chirp, sine, impulses, random.
+    #[arg(long, default_value = "chirp")]
+    pub excitation: ExcitationKind,
+    /// Sample rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Run length, s.
+    #[arg(long, default_value_t = 40.0)]
+    pub seconds: f64,
+    /// RNG seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Channel index (independent random streams).
+    #[arg(long, default_value_t = 0)]
+    pub channel: u64,
+    /// Sensor noise, % of the RMS true acceleration.
+    #[arg(long, default_value_t = 5.0)]
+    pub noise_pct: f64,
+    /// Absolute sensor noise σ, m/s² (overrides --noise-pct).
+    #[arg(long)]
+    pub noise_sigma_mps2: Option<f64>,
+    /// Element count of the true beam (default: the preset's).
+    #[arg(long)]
+    pub truth_elements: Option<usize>,
+    /// Young's modulus mismatch of the truth, %.
+    #[arg(long, default_value_t = 0.0)]
+    pub mismatch_e_pct: f64,
+    /// Mass (density) mismatch, %.
+    #[arg(long, default_value_t = 0.0)]
+    pub mismatch_mass_pct: f64,
+    /// Damping-ratio mismatch, %.
+    #[arg(long, default_value_t = 0.0)]
+    pub mismatch_damping_pct: f64,
+    /// Accelerometer-position mismatch, % of its distance from the root.
+    #[arg(long, default_value_t = 0.0)]
+    pub mismatch_accel_pos_pct: f64,
+    /// Exact sub-steps per sample.
+    #[arg(long, default_value_t = 1)]
+    pub oversample: usize,
+    /// Force interpolation between sub-steps: zoh or foh.
+    #[arg(long, default_value = "zoh")]
+    pub hold: Hold,
+    /// Force amplitude, N (random: RMS).
+    #[arg(long, default_value_t = 1.0)]
+    pub amplitude_n: f64,
+    /// Chirp start frequency, Hz.
+    #[arg(long, default_value_t = 0.5)]
+    pub f_lo_hz: f64,
+    /// Chirp end frequency and random-force band edge, Hz.
+    #[arg(long, default_value_t = 50.0)]
+    pub f_hi_hz: f64,
+    /// Sine frequency, Hz.
+    #[arg(long, default_value_t = 6.0)]
+    pub sine_hz: f64,
+    /// Output CSV (see docs/csv.md, "Tip CSV").
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
 impl SimulateTipArgs {
+    fn config(&self) -> TipSimConfig {
+        TipSimConfig {
+            preset: self.preset,
+            excitation: self.excitation,
+            rate_hz: self.rate_hz,
+            seconds: self.seconds,
+            seed: self.seed,
+            channel: self.channel,
+            noise_pct: self.noise_pct,
+            noise_sigma_mps2: self.noise_sigma_mps2,
+            rms_window_s: None,
+            truth_elements: self.truth_elements,
+            mismatch: Mismatch {
+                e_pct: self.mismatch_e_pct,
+                mass_pct: self.mismatch_mass_pct,
+                damping_pct: self.mismatch_damping_pct,
+                accel_pos_pct: self.mismatch_accel_pos_pct,
+            },
+            oversample: self.oversample,
+            hold: self.hold,
+            amplitude_n: self.amplitude_n,
+            f_lo_hz: self.f_lo_hz,
+            f_hi_hz: self.f_hi_hz,
+            sine_hz: self.sine_hz,
+            impulse_s: 0.008,
+        }
+    }
+
     /// Runs the command.
     ///
     /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch simulate tip` is not built yet")
+    /// Invalid parameters; the output file cannot be written.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let config = self.config();
+        let rec = simulate(&config).context("simulating the truth")?;
+        write_truth_csv(&self.out, &config, &rec)
+            .with_context(|| format!("writing {}", self.out.display()))?;
+        let peak = rec.deflection_m.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        writeln!(
+            out,
+            "wrote {} samples to {} (seed {}, σ_v = {:.4e} m/s², peak deflection {:.4e} m)",
+            rec.t_s.len(),
+            self.out.display(),
+            config.seed,
+            rec.sigma_v_mps2,
+            peak
+        )?;
+        Ok(())
     }
+}
+
+/// Writes a truth record as a Tip CSV.
+///
+/// # Errors
+/// I/O errors.
+pub fn write_truth_csv(
+    path: &Path,
+    config: &TipSimConfig,
+    rec: &TruthRecord,
+) -> anyhow::Result<()> {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        w,
+        "# hubwatch simulate tip: preset={} excitation={} rate_hz={} seed={} channel={} sigma_v_mps2={:e}",
+        config.preset,
+        config.excitation,
+        config.rate_hz,
+        config.seed,
+        config.channel,
+        rec.sigma_v_mps2
+    )?;
+    writeln!(
+        w,
+        "t_s,force_n,deflection_m,velocity_mps,accel_true_mps2,accel_mps2"
+    )?;
+    for i in 0..rec.t_s.len() {
+        writeln!(
+            w,
+            "{},{:e},{:e},{:e},{:e},{:e}",
+            rec.t_s[i],
+            rec.force_n[i],
+            rec.deflection_m[i],
+            rec.velocity_mps[i],
+            rec.accel_true_mps2[i],
+            rec.accel_mps2[i]
+        )?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Reads the `accel_mps2` column (and `t_s` if present) of a Tip CSV.
+///
+/// # Errors
+/// Unreadable file, missing column, or a malformed line (the error names file and line).
+pub fn read_accel_csv(path: &Path) -> anyhow::Result<(Vec<f64>, Option<Vec<f64>>)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let Some((_, header)) = lines.next() else {
+        bail!("{}: no header line", path.display())
+    };
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let Some(col_a) = names.iter().position(|n| *n == "accel_mps2") else {
+        bail!("{}: header has no accel_mps2 column", path.display())
+    };
+    let col_t = names.iter().position(|n| *n == "t_s");
+    let mut accel = Vec::new();
+    let mut times = Vec::new();
+    let bad = |i: usize, c: usize, v: &str| {
+        anyhow::anyhow!(
+            "{}:{}: field {} = {:?} is not a number",
+            path.display(),
+            i + 1,
+            names[c],
+            v
+        )
+    };
+    for (i, line) in lines {
+        // No per-line allocation: walk the fields once, parse only the columns we need.
+        let (mut n_fields, mut a, mut t) = (0usize, None, None);
+        for (c, field) in line.split(',').enumerate() {
+            n_fields += 1;
+            if c == col_a || Some(c) == col_t {
+                let field = field.trim();
+                let v = field.parse::<f64>().map_err(|_| bad(i, c, field))?;
+                if c == col_a {
+                    a = Some(v);
+                } else {
+                    t = Some(v);
+                }
+            }
+        }
+        if n_fields != names.len() {
+            bail!(
+                "{}:{}: expected {} fields, found {}",
+                path.display(),
+                i + 1,
+                names.len(),
+                n_fields
+            );
+        }
+        accel.push(a.unwrap_or(f64::NAN));
+        if let Some(v) = t {
+            times.push(v);
+        }
+    }
+    Ok((accel, col_t.map(|_| times)))
 }
 
 /// `hubwatch estimate`
 #[derive(Debug, Args)]
-pub struct EstimateArgs {}
+pub struct EstimateArgs {
+    /// Model preset.
+    #[arg(long, default_value = "blade-1m-tip")]
+    pub preset: Preset,
+    /// Filter: sskf, tvkf, gdm (alias aug), dm-akf.
+    #[arg(long, default_value = "sskf")]
+    pub filter: FilterKind,
+    /// Sample rate of the input, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Accelerometer noise σ, m/s² (the `sigma_v_mps2` of the truth CSV's comment line).
+    #[arg(long, default_value_t = 0.6)]
+    pub sigma_v_mps2: f64,
+    /// Assumed RMS of the unknown force, N.
+    #[arg(long, default_value_t = 1.0)]
+    pub sigma_u_n: f64,
+    /// GDM drift-control high-pass, Hz (default f1/10; 0 = off).
+    #[arg(long)]
+    pub hp_cutoff_hz: Option<f64>,
+    /// Model updating: fit E to this first natural frequency, Hz.
+    #[arg(long)]
+    pub calibrate_f1_hz: Option<f64>,
+    /// DM-AKF force random-walk σ per sample, N.
+    #[arg(long, default_value_t = 3.0)]
+    pub input_walk_n: f64,
+    /// DM-AKF dummy zero-deflection measurement σ, m (4–10× the expected peak).
+    #[arg(long, default_value_t = 0.1)]
+    pub dummy_sigma_m: f64,
+    /// Input CSV with an accel_mps2 column.
+    #[arg(long = "in")]
+    pub input: PathBuf,
+    /// Output CSV: t_s,deflection_m,velocity_mps,sigma_m,innovation_mps2,flags.
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
 impl EstimateArgs {
     /// Runs the command.
     ///
     /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch estimate` is not built yet")
+    /// Bad input file or line, invalid filter configuration, unwritable output.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let config = TipFilterConfig {
+            preset: self.preset,
+            filter: self.filter,
+            rate_hz: self.rate_hz,
+            sigma_u_n: self.sigma_u_n,
+            sigma_v_mps2: self.sigma_v_mps2,
+            hp_cutoff_hz: self.hp_cutoff_hz,
+            calibrate_f1_hz: self.calibrate_f1_hz,
+            input_walk_n: self.input_walk_n,
+            dummy_sigma_m: self.dummy_sigma_m,
+            ..TipFilterConfig::default()
+        };
+        let (accel, times) = read_accel_csv(&self.input)?;
+        let model = FilterModel::new(&config).context("building the filter model")?;
+        let mut filter = build_from_model(&config, &model).context("designing the filter")?;
+        let mut est = Vec::with_capacity(accel.len());
+        let start = Instant::now();
+        for &y in &accel {
+            est.push(match filter.step(y) {
+                Ok(e) => (e, 0u32),
+                Err(_) => (filter.skip(), 1u32),
+            });
+        }
+        let elapsed = start.elapsed();
+        let mut w = std::io::BufWriter::new(
+            std::fs::File::create(&self.out)
+                .with_context(|| format!("creating {}", self.out.display()))?,
+        );
+        writeln!(
+            w,
+            "# hubwatch estimate: preset={} filter={} rate_hz={}",
+            self.preset, self.filter, self.rate_hz
+        )?;
+        writeln!(
+            w,
+            "t_s,deflection_m,velocity_mps,sigma_m,innovation_mps2,flags"
+        )?;
+        for (i, (e, flags)) in est.iter().enumerate() {
+            let t = times.as_ref().map_or(i as f64 / self.rate_hz, |t| t[i]);
+            writeln!(
+                w,
+                "{t},{:e},{:e},{:e},{:e},{flags}",
+                e.deflection_m, e.velocity_mps, e.sigma_m, e.innovation_mps2
+            )?;
+        }
+        w.flush()
+            .with_context(|| format!("writing {}", self.out.display()))?;
+        let n = accel.len().max(1) as f64;
+        let c = filter.counters();
+        writeln!(
+            out,
+            "{} samples ({} rejected) through {} in {:.3} ms: {:.0} ns/step, {:.2} M samples/s; wrote {}",
+            accel.len(),
+            c.rejected,
+            self.filter,
+            elapsed.as_secs_f64() * 1e3,
+            elapsed.as_secs_f64() * 1e9 / n,
+            n / elapsed.as_secs_f64().max(1e-12) / 1e6,
+            self.out.display()
+        )?;
+        Ok(())
     }
 }
 
-/// `hubwatch eval tip`
-#[derive(Debug, Args)]
-pub struct EvalTipArgs {}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-impl EvalTipArgs {
-    /// Runs the command.
-    ///
-    /// # Errors
-    /// Not built yet.
-    pub fn run(&self, _out: &mut dyn Write) -> anyhow::Result<()> {
-        anyhow::bail!("`hubwatch eval tip` is not built yet")
+    fn temp(name: &str) -> PathBuf {
+        std::env::temp_dir().join(format!("hubwatch-tip-{}-{name}", std::process::id()))
+    }
+
+    #[test]
+    fn a_malformed_line_is_an_error_naming_file_and_line() {
+        let path = temp("bad.csv");
+        std::fs::write(&path, "# comment\nt_s,accel_mps2\n0.0,1.5\n0.001,oops\n").unwrap();
+        let msg = format!("{:#}", read_accel_csv(&path).unwrap_err());
+        assert!(
+            msg.contains(&format!("{}:4:", path.display())) && msg.contains("oops"),
+            "{msg}"
+        );
+        std::fs::write(&path, "t_s,accel_mps2\n0.0\n").unwrap();
+        let msg = format!("{:#}", read_accel_csv(&path).unwrap_err());
+        assert!(msg.contains(":2: expected 2 fields"), "{msg}");
+        std::fs::write(&path, "t_s,force_n\n0.0,1.0\n").unwrap();
+        assert!(
+            format!("{:#}", read_accel_csv(&path).unwrap_err()).contains("no accel_mps2 column")
+        );
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn simulate_then_estimate_round_trips_through_csv() {
+        let truth = temp("truth.csv");
+        let tip = temp("tip.csv");
+        let sim = SimulateTipArgs {
+            preset: Preset::Blade1mTip,
+            excitation: ExcitationKind::Chirp,
+            rate_hz: 1000.0,
+            seconds: 2.0,
+            seed: 3,
+            channel: 0,
+            noise_pct: 5.0,
+            noise_sigma_mps2: None,
+            truth_elements: None,
+            mismatch_e_pct: 0.0,
+            mismatch_mass_pct: 0.0,
+            mismatch_damping_pct: 0.0,
+            mismatch_accel_pos_pct: 0.0,
+            oversample: 1,
+            hold: Hold::Zoh,
+            amplitude_n: 1.0,
+            f_lo_hz: 0.5,
+            f_hi_hz: 50.0,
+            sine_hz: 6.0,
+            out: truth.clone(),
+        };
+        let mut sink = Vec::new();
+        sim.run(&mut sink).unwrap();
+        // A NaN sample in the middle is rejected, predicted through and flagged.
+        let text = std::fs::read_to_string(&truth).unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        let mut fields: Vec<String> = lines[500].split(',').map(String::from).collect();
+        fields[5] = "NaN".into();
+        lines[500] = fields.join(",");
+        std::fs::write(&truth, lines.join("\n")).unwrap();
+        let est = EstimateArgs {
+            preset: Preset::Blade1mTip,
+            filter: FilterKind::Sskf,
+            rate_hz: 1000.0,
+            sigma_v_mps2: 2.0,
+            sigma_u_n: 1.0,
+            hp_cutoff_hz: None,
+            calibrate_f1_hz: None,
+            input_walk_n: 3.0,
+            dummy_sigma_m: 0.1,
+            input: truth.clone(),
+            out: tip.clone(),
+        };
+        est.run(&mut sink).unwrap();
+        let report = String::from_utf8(sink).unwrap();
+        assert!(report.contains("2000 samples (1 rejected)"), "{report}");
+        let out = std::fs::read_to_string(&tip).unwrap();
+        let rows: Vec<&str> = out.lines().filter(|l| !l.starts_with('#')).collect();
+        assert_eq!(
+            rows[0],
+            "t_s,deflection_m,velocity_mps,sigma_m,innovation_mps2,flags"
+        );
+        assert_eq!(rows.len(), 2001);
+        assert!(rows[499].ends_with(",1"), "{}", rows[499]);
+        assert!(rows.iter().skip(1).all(|r| {
+            r.split(',')
+                .all(|f| f.parse::<f64>().is_ok_and(f64::is_finite))
+        }));
+        std::fs::remove_file(&truth).unwrap();
+        std::fs::remove_file(&tip).unwrap();
     }
 }

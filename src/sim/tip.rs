@@ -9,25 +9,35 @@
 //! Random streams are ChaCha8 seeded by `seed`; channel `c` uses stream 2c for the force and
 //! 2c + 1 for the sensor noise, so channels are independent and each reproducible alone.
 //! Units: s, N, m, m/s, m/s².
-
-use std::fmt;
-use std::str::FromStr;
+//!
+//! # Streaming use (the sensor simulator)
+//! ```
+//! use hubwatch::sim::tip::{TipSimConfig, TipSimulator};
+//! let config = TipSimConfig { noise_sigma_mps2: Some(0.6), ..TipSimConfig::default() };
+//! let mut sim = TipSimulator::new(&config).unwrap(); // allocates; do it before the loop
+//! for _ in 0..1000 {
+//!     let s = sim.next_sample(); // allocation-free
+//!     assert!(s.accel_mps2.is_finite() && s.deflection_m.is_finite());
+//! }
+//! ```
 
 use nalgebra::DMatrix;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::kalman::biquad::{Band, Butterworth};
 use crate::model::{Mismatch, ModelError, ModelSpec, Preset, expm, modes};
+
+use super::tip_force::ForceGen;
+pub use super::tip_force::{ExcitationKind, Hold};
 
 /// Errors of the truth simulator.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
     /// The truth model could not be built.
-    #[error("truth model: {0}")]
+    #[error("truth model")]
     Model(#[from] ModelError),
     /// A configuration value is out of range (`field` names it).
     #[error("tip simulation: {field} = {value} is out of range")]
@@ -43,67 +53,6 @@ pub enum SimError {
         /// Largest |off-diagonal| / diagonal of ΦᵀCΦ.
         coupling: f64,
     },
-}
-
-/// Force waveform family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ExcitationKind {
-    /// Linear chirp `f_lo_hz → f_hi_hz` over the run, amplitude `amplitude_n`.
-    #[default]
-    Chirp,
-    /// Sine at `sine_hz`, amplitude `amplitude_n`.
-    Sine,
-    /// Half-sine impulses of `impulse_s`, uniform 4–12 N, every uniform 1–2 s.
-    Impulses,
-    /// Gaussian white noise low-passed (4th-order Butterworth) at `f_hi_hz`, RMS `amplitude_n`.
-    Random,
-}
-
-impl ExcitationKind {
-    /// All kinds.
-    pub const ALL: [ExcitationKind; 4] = [Self::Chirp, Self::Sine, Self::Impulses, Self::Random];
-
-    /// Command-line name.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Chirp => "chirp",
-            Self::Sine => "sine",
-            Self::Impulses => "impulses",
-            Self::Random => "random",
-        }
-    }
-}
-
-impl fmt::Display for ExcitationKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for ExcitationKind {
-    type Err = SimError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or(SimError::BadConfig {
-                field: "excitation",
-                value: f64::NAN,
-            })
-    }
-}
-
-/// How the force varies between sub-steps of the truth.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Hold {
-    /// Held constant over each sub-step (exactly what a ZOH filter model assumes).
-    #[default]
-    Zoh,
-    /// Linear between sub-steps (first-order hold): a continuous force, as a real one is.
-    Foh,
 }
 
 /// Truth-run parameters (also usable as a TOML section by the sensor simulator).
@@ -174,6 +123,33 @@ impl Default for TipSimConfig {
     }
 }
 
+impl TipSimConfig {
+    /// Range checks (no model is built), naming the offending key.
+    ///
+    /// # Errors
+    /// [`SimError::BadConfig`] with the field name and value.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let checks = [
+            ("rate_hz", self.rate_hz, self.rate_hz > 0.0),
+            ("seconds", self.seconds, self.seconds > 0.0),
+            ("noise_pct", self.noise_pct, self.noise_pct >= 0.0),
+            ("amplitude_n", self.amplitude_n, self.amplitude_n >= 0.0),
+            ("impulse_s", self.impulse_s, self.impulse_s > 0.0),
+            (
+                "oversample",
+                self.oversample as f64,
+                self.oversample >= 1 && self.oversample <= 1000,
+            ),
+        ];
+        for (field, value, ok) in checks {
+            if !(ok && value.is_finite()) {
+                return Err(SimError::BadConfig { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One output sample of the truth run.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TruthSample {
@@ -189,95 +165,6 @@ pub struct TruthSample {
     pub accel_true_mps2: f64,
     /// Measured acceleration (with noise), m/s².
     pub accel_mps2: f64,
-}
-
-/// Stateful force waveform (allocation-free after construction).
-#[derive(Debug, Clone)]
-struct ForceGen {
-    kind: ExcitationKind,
-    amplitude_n: f64,
-    f_lo_hz: f64,
-    sweep_rate_hzps: f64,
-    sine_hz: f64,
-    impulse_s: f64,
-    next_impulse_s: f64,
-    impulse_start_s: f64,
-    impulse_n: f64,
-    lowpass: Option<Butterworth>,
-    white_scale: f64,
-    rng: ChaCha8Rng,
-}
-
-impl ForceGen {
-    fn new(c: &TipSimConfig, sub_rate_hz: f64) -> Result<Self, SimError> {
-        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
-        rng.set_stream(2 * c.channel);
-        let (lowpass, white_scale) = if c.excitation == ExcitationKind::Random {
-            let lp = Butterworth::new(Band::LowPass, 4, c.f_hi_hz, sub_rate_hz).map_err(|_| {
-                SimError::BadConfig {
-                    field: "f_hi_hz",
-                    value: c.f_hi_hz,
-                }
-            })?;
-            // Math note: a 4th-order Butterworth has noise bandwidth B·(π/8)/sin(π/8) = 1.026B,
-            // so white noise of σ_w gives σ_w²·2·1.026B/f_s out; scale σ_w to the target RMS.
-            let enbw = (std::f64::consts::PI / 8.0) / (std::f64::consts::PI / 8.0).sin();
-            (
-                Some(lp),
-                c.amplitude_n * (sub_rate_hz / (2.0 * enbw * c.f_hi_hz)).sqrt(),
-            )
-        } else {
-            (None, 0.0)
-        };
-        let mut g = Self {
-            kind: c.excitation,
-            amplitude_n: c.amplitude_n,
-            f_lo_hz: c.f_lo_hz,
-            sweep_rate_hzps: (c.f_hi_hz - c.f_lo_hz) / c.seconds,
-            sine_hz: c.sine_hz,
-            impulse_s: c.impulse_s,
-            next_impulse_s: 0.0,
-            impulse_start_s: f64::NEG_INFINITY,
-            impulse_n: 0.0,
-            lowpass,
-            white_scale,
-            rng,
-        };
-        g.next_impulse_s = g.rng.gen_range(0.5..1.0);
-        Ok(g)
-    }
-
-    /// Force at time `t_s`; times must be non-decreasing.
-    fn at(&mut self, t_s: f64) -> f64 {
-        use std::f64::consts::{PI, TAU};
-        match self.kind {
-            ExcitationKind::Chirp => {
-                self.amplitude_n
-                    * (TAU * (self.f_lo_hz * t_s + 0.5 * self.sweep_rate_hzps * t_s * t_s)).sin()
-            }
-            ExcitationKind::Sine => self.amplitude_n * (TAU * self.sine_hz * t_s).sin(),
-            ExcitationKind::Impulses => {
-                if t_s >= self.next_impulse_s {
-                    self.impulse_start_s = self.next_impulse_s;
-                    self.impulse_n = self.rng.gen_range(4.0..12.0);
-                    self.next_impulse_s += self.rng.gen_range(1.0..2.0);
-                }
-                let tau = t_s - self.impulse_start_s;
-                if (0.0..self.impulse_s).contains(&tau) {
-                    self.impulse_n * (PI * tau / self.impulse_s).sin()
-                } else {
-                    0.0
-                }
-            }
-            ExcitationKind::Random => {
-                let w: f64 = StandardNormal.sample(&mut self.rng);
-                match self.lowpass.as_mut() {
-                    Some(lp) => lp.process(w * self.white_scale),
-                    None => 0.0,
-                }
-            }
-        }
-    }
 }
 
 /// One mode's exact 2×2 discrete map and its output weights.
@@ -322,23 +209,7 @@ impl TipSimulator {
     /// [`SimError::BadConfig`] for out-of-range values, model errors,
     /// [`SimError::NonProportionalDamping`].
     pub fn new(config: &TipSimConfig) -> Result<Self, SimError> {
-        let checks = [
-            ("rate_hz", config.rate_hz, config.rate_hz > 0.0),
-            ("seconds", config.seconds, config.seconds > 0.0),
-            ("noise_pct", config.noise_pct, config.noise_pct >= 0.0),
-            ("amplitude_n", config.amplitude_n, config.amplitude_n >= 0.0),
-            ("impulse_s", config.impulse_s, config.impulse_s > 0.0),
-            (
-                "oversample",
-                config.oversample as f64,
-                config.oversample >= 1 && config.oversample <= 1000,
-            ),
-        ];
-        for (field, value, ok) in checks {
-            if !(ok && value.is_finite()) {
-                return Err(SimError::BadConfig { field, value });
-            }
-        }
+        config.validate()?;
         let spec = truth_spec(config);
         let mut sim = Self::from_spec(&spec, config)?;
         sim.sigma_v_mps2 = match config.noise_sigma_mps2 {

@@ -168,3 +168,37 @@ fn bad_config_is_a_typed_error() {
         })
     ));
 }
+
+#[test]
+fn a_long_stream_restarts_the_chirp_instead_of_sweeping_past_the_band() {
+    let c = TipSimConfig {
+        seconds: 2.0,
+        noise_sigma_mps2: Some(0.0),
+        ..Default::default()
+    };
+    let mut sim = TipSimulator::new(&c).unwrap();
+    let first: Vec<f64> = (0..2000).map(|_| sim.next_sample().force_n).collect();
+    let second: Vec<f64> = (0..2000).map(|_| sim.next_sample().force_n).collect();
+    // t mod T is exact for these sample times except for round-off in k·Δt (~1e-15 s).
+    assert!(first.iter().zip(&second).all(|(a, b)| (a - b).abs() < 1e-9));
+}
+
+#[test]
+fn sim_config_round_trips_through_toml_and_rejects_typos() {
+    let c = TipSimConfig {
+        excitation: ExcitationKind::Impulses,
+        hold: Hold::Foh,
+        truth_elements: Some(20),
+        ..Default::default()
+    };
+    let text = toml::to_string(&c).unwrap();
+    assert_eq!(toml::from_str::<TipSimConfig>(&text).unwrap(), c);
+    let partial: TipSimConfig =
+        toml::from_str("preset = \"blade-1m\"\nexcitation = \"random\"\n[mismatch]\ne_pct = 1.0\n")
+            .unwrap();
+    assert_eq!(
+        (partial.preset, partial.excitation, partial.mismatch.e_pct),
+        (Preset::Blade1m, ExcitationKind::Random, 1.0)
+    );
+    assert!(toml::from_str::<TipSimConfig>("noise_percent = 5.0\n").is_err());
+}
