@@ -179,19 +179,23 @@ impl DampingEstimator {
                 min: MIN_SWEEP_POINTS,
             });
         }
+        // Fast pass: one branch-free scan; the slow scan only runs to name the bad point.
+        let mut ok = freq_hz[0].is_finite() && freq_hz[0] > 0.0;
+        for i in 1..n {
+            ok &= freq_hz[i] > freq_hz[i - 1];
+        }
+        ok &= freq_hz[n - 1].is_finite();
         for i in 0..n {
-            let (f, z) = (freq_hz[i], z_ohm[i]);
-            if !(f.is_finite() && z.re.is_finite() && z.im.is_finite()) || z.norm_sqr() == 0.0 {
-                return Err(InvalidReason::NonFinite { index: i });
-            }
-            if f <= 0.0 || (i > 0 && f <= freq_hz[i - 1]) {
-                return Err(InvalidReason::NonMonotonicFrequency { index: i });
-            }
-            let y = z.inv();
-            if !(y.re.is_finite() && y.im.is_finite()) {
-                return Err(InvalidReason::NonFinite { index: i });
-            }
-            self.y[i] = y;
+            let z = z_ohm[i];
+            let n2 = z.norm_sqr();
+            // 1/|Z|² finite and non-zero ⇔ Z finite and non-zero (and no overflow).
+            let inv = 1.0 / n2;
+            ok &= inv.is_finite() && inv > 0.0 && n2.is_finite();
+            self.y[i] = Complex::new(z.re * inv, -z.im * inv);
+            self.scratch[i] = inv;
+        }
+        if !ok {
+            return Err(first_bad_point(freq_hz, z_ohm));
         }
         let y = &self.y[..n];
         let m = self.cfg.edge_points.clamp(2, n / 4);
@@ -219,7 +223,7 @@ impl DampingEstimator {
             if r[i] > r[k] {
                 k = i;
             }
-            ymax = ymax.max(y[i].norm_sqr());
+            ymax = ymax.max(self.scratch[i]);
         }
         let pk = r[k];
         if pk <= 0.0 {
@@ -231,19 +235,25 @@ impl DampingEstimator {
         // Clipping: an analyser at full scale returns the same |Y| for several points. 1e-9
         // relative is far above round-off of a clamped value (1e-16) and far below the
         // change between neighbouring samples of a resolved peak (≥ 1e-4 at 100 ppb).
-        let n_flat = y
-            .iter()
-            .filter(|v| v.norm_sqr() >= ymax * (1.0 - 2e-9))
-            .count();
+        let lim = ymax * (1.0 - 2e-9);
+        let n_flat = self.scratch[..n].iter().filter(|&&v| v >= lim).count();
         if n_flat >= 3 {
             return Err(InvalidReason::ClippedPeak { n_flat });
         }
 
         // Robust noise std of the conductance from second differences.
-        let s = &mut self.scratch[..n - 2];
-        for i in 1..n - 1 {
-            s[i - 1] = (y[i - 1].re - 2.0 * y[i].re + y[i + 1].re).abs();
+        // At most 256 evenly spread differences: the median of 256 draws has a relative
+        // standard error ≈ 1.25/√256 ≈ 8 %, ample for a 20× SNR gate, and keeps the
+        // selection off the per-sweep cost.
+        let step = (n - 2).div_ceil(256).max(1);
+        let mut m_s = 0;
+        let mut i = 1;
+        while i < n - 1 {
+            self.scratch[m_s] = (y[i - 1].re - 2.0 * y[i].re + y[i + 1].re).abs();
+            m_s += 1;
+            i += step;
         }
+        let s = &mut self.scratch[..m_s];
         let mid = s.len() / 2;
         let (_, med, _) = s.select_nth_unstable_by(mid, f64::total_cmp);
         let noise_std = MAD_TO_STD * *med / 6f64.sqrt();
@@ -270,7 +280,13 @@ impl DampingEstimator {
                 min: self.cfg.min_snr,
             });
         }
-        if let Some(freq_hz) = second_peak(freq_hz, r, &hp, self.cfg.second_peak_rel, noise_std) {
+        // 5-point moving average of r for the neighbouring-peak check (truncated at the ends).
+        let sm = &mut self.scratch[..n];
+        for j in 0..n {
+            let (a, b) = (j.saturating_sub(2), (j + 2).min(n - 1));
+            sm[j] = r[a..=b].iter().sum::<f64>() / (b - a + 1) as f64;
+        }
+        if let Some(freq_hz) = second_peak(freq_hz, sm, &hp, self.cfg.second_peak_rel, noise_std) {
             return Err(InvalidReason::MultiplePeaks { freq_hz });
         }
 
@@ -331,40 +347,52 @@ impl DampingEstimator {
     }
 }
 
+/// The first point that fails the value or order checks (slow path of the validation).
+fn first_bad_point(freq_hz: &[f64], z_ohm: &[Complex<f64>]) -> InvalidReason {
+    for i in 0..freq_hz.len() {
+        let (f, z) = (freq_hz[i], z_ohm[i]);
+        let n2 = z.norm_sqr();
+        if !(f.is_finite() && z.re.is_finite() && z.im.is_finite())
+            || n2 == 0.0
+            || !(1.0 / n2).is_finite()
+        {
+            return InvalidReason::NonFinite { index: i };
+        }
+        if f <= 0.0 || (i > 0 && f <= freq_hz[i - 1]) {
+            return InvalidReason::NonMonotonicFrequency { index: i };
+        }
+    }
+    InvalidReason::NonFinite { index: 0 }
+}
+
 /// A second local maximum within ±3 bandwidths of the peak, outside the half-power band, at
-/// least `rel` of the peak. The curve is smoothed over 5 points first and the maximum must
+/// least `rel` of the peak, on the 5-point smoothed curve `sm`. The maximum must
 /// rise above the lowest point between it and the main peak by more than
 /// `max(8 % of the peak, 6σ/√5)`: 8 % is half the rise a 20 %-high coupled peak makes on the
 /// flank 2.5 bandwidths out, and 6σ/√5 keeps smoothed noise (σ/√5) from ever qualifying.
 fn second_peak(
     freq_hz: &[f64],
-    r: &[f64],
+    sm: &[f64],
     hp: &super::halfpower::HalfPower,
     rel: f64,
     sigma: f64,
 ) -> Option<f64> {
-    let n = r.len();
+    let n = sm.len();
     let pk = hp.peak_power;
     let bw = hp.f2_hz - hp.f1_hz;
     let dip = (0.08 * pk).max(6.0 * sigma / 5f64.sqrt());
-    let sm = |j: usize| {
-        let a = j.saturating_sub(2);
-        let b = (j + 2).min(n - 1);
-        (a..=b).map(|i| r[i]).sum::<f64>() / (b - a + 1) as f64
-    };
-    let is_local_max = |j: usize, v: f64| {
-        let a = j.saturating_sub(2);
-        let b = (j + 2).min(n - 1);
-        (a..=b).all(|i| sm(i) <= v)
+    let is_local_max = |j: usize| {
+        let (a, b) = (j.saturating_sub(2), (j + 2).min(n - 1));
+        sm[a..=b].iter().all(|&v| v <= sm[j])
     };
     let mut run_min = f64::INFINITY;
     for j in hp.i2..n {
         if freq_hz[j] > hp.peak_freq_hz + 3.0 * bw {
             break;
         }
-        let v = sm(j);
+        let v = sm[j];
         run_min = run_min.min(v);
-        if v >= rel * pk && v - run_min > dip && is_local_max(j, v) {
+        if v >= rel * pk && v - run_min > dip && is_local_max(j) {
             return Some(freq_hz[j]);
         }
     }
@@ -373,9 +401,9 @@ fn second_peak(
         if freq_hz[j] < hp.peak_freq_hz - 3.0 * bw {
             break;
         }
-        let v = sm(j);
+        let v = sm[j];
         run_min = run_min.min(v);
-        if v >= rel * pk && v - run_min > dip && is_local_max(j, v) {
+        if v >= rel * pk && v - run_min > dip && is_local_max(j) {
             return Some(freq_hz[j]);
         }
     }

@@ -80,7 +80,9 @@ pub fn fit_rfp(
     let f_mid = 0.5 * (freq_hz[hi - 1] + freq_hz[lo]);
     let value = |i: usize| -> Complex<f64> {
         if win.divide_by_iw {
-            h[i] / Complex::new(0.0, 2.0 * std::f64::consts::PI * freq_hz[i])
+            // h / (iω) = (Im h, −Re h) / ω without a complex division.
+            let inv_w = 1.0 / (2.0 * std::f64::consts::PI * freq_hz[i]);
+            Complex::new(h[i].im * inv_w, -h[i].re * inv_w)
         } else {
             h[i]
         }
@@ -88,46 +90,87 @@ pub fn fit_rfp(
     let mut hmax = 0.0f64;
     let mut i = lo;
     while i < hi {
-        hmax = hmax.max(value(i).norm());
+        hmax = hmax.max(value(i).norm_sqr());
         i += stride;
     }
+    let hmax = hmax.sqrt();
     if !(hmax > 0.0 && hmax.is_finite()) {
         return Err(InvalidReason::FitFailed);
     }
     let inv_scale = 1.0 / hmax;
 
     let mut x = SVector::<f64, NP>::zeros();
+    let mut x_prev = x;
     let mut have_prev = false;
     let mut passes = 0u32;
     let mut last_ata = SMatrix::<f64, NP, NP>::zeros();
-    let mut last_rss = 0.0;
     for pass in 0..=max_passes {
-        let mut ata = SMatrix::<f64, NP, NP>::zeros();
-        let mut atb = SVector::<f64, NP>::zeros();
+        // Math note: the rows of h(α + i a1 ω') − (b0 + b1 u + b2 u²) = h(ω'² − 1) are
+        //   Re: [h_r, −ω' h_i, −1, 0, −u, 0, −u², 0],  Im: [h_i, ω' h_r, 0, −1, 0, −u, 0, −u²]
+        // (unknowns α, a1, b0r, b0i, b1r, b1i, b2r, b2i). Their weighted normal matrix is
+        // fixed by a few moments: (α, a1) is diagonal (the cross term cancels), the real and
+        // imaginary numerator blocks do not couple, and each is the Hankel matrix of Σw u^k.
+        // 26 sums per point instead of 88 products.
+        let mut sk = [0.0f64; 5];
+        let (mut p, mut q, mut r, mut t, mut uu, mut vv) = (
+            [0.0f64; 3],
+            [0.0f64; 3],
+            [0.0f64; 3],
+            [0.0f64; 3],
+            [0.0f64; 3],
+            [0.0f64; 3],
+        );
+        let (mut h2, mut h2w, mut h2e) = (0.0f64, 0.0f64, 0.0f64);
         let mut i = lo;
         while i < hi {
             let f = freq_hz[i];
             let wp = f / fc;
             let u = (f - f_mid) / f_half;
             let hk = value(i) * inv_scale;
-            let wt = if have_prev {
+            let w = if have_prev {
                 let d = Complex::new(1.0 + x[0] - wp * wp, x[1] * wp);
                 1.0 / d.norm_sqr()
             } else {
                 1.0
             };
-            let rhs = hk * (wp * wp - 1.0);
-            // Real-part and imaginary-part rows of h(α + i a1 ω') − (b0 + b1 u + b2 u²).
-            let r1 = [hk.re, -wp * hk.im, -1.0, 0.0, -u, 0.0, -u * u, 0.0];
-            let r2 = [hk.im, wp * hk.re, 0.0, -1.0, 0.0, -u, 0.0, -u * u];
-            for a in 0..NP {
-                let (p1, p2) = (wt * r1[a], wt * r2[a]);
-                atb[a] += p1 * rhs.re + p2 * rhs.im;
-                for b in a..NP {
-                    ata[(a, b)] += p1 * r1[b] + p2 * r2[b];
-                }
+            let e = wp * wp - 1.0;
+            let habs2 = hk.norm_sqr();
+            h2 += w * habs2;
+            h2w += w * wp * wp * habs2;
+            h2e += w * habs2 * e;
+            let pw = [w, w * u, w * u * u];
+            sk[0] += pw[0];
+            sk[1] += pw[1];
+            sk[2] += pw[2];
+            sk[3] += pw[2] * u;
+            sk[4] += pw[2] * u * u;
+            for j in 0..3 {
+                p[j] += pw[j] * hk.re;
+                q[j] += pw[j] * hk.im;
+                r[j] += pw[j] * wp * hk.im;
+                t[j] += pw[j] * wp * hk.re;
+                uu[j] += pw[j] * hk.re * e;
+                vv[j] += pw[j] * hk.im * e;
             }
             i += stride;
+        }
+        let mut ata = SMatrix::<f64, NP, NP>::zeros();
+        let mut atb = SVector::<f64, NP>::zeros();
+        ata[(0, 0)] = h2;
+        ata[(1, 1)] = h2w;
+        atb[0] = h2e;
+        for j in 0..3 {
+            let (br, bi) = (2 + 2 * j, 3 + 2 * j);
+            ata[(0, br)] = -p[j];
+            ata[(0, bi)] = -q[j];
+            ata[(1, br)] = r[j];
+            ata[(1, bi)] = -t[j];
+            atb[br] = -uu[j];
+            atb[bi] = -vv[j];
+            for k in 0..3 {
+                ata[(br, 2 + 2 * k)] = sk[j + k];
+                ata[(bi, 3 + 2 * k)] = sk[j + k];
+            }
         }
         for a in 0..NP {
             for b in 0..a {
@@ -141,40 +184,38 @@ pub fn fit_rfp(
         }
         let da1 = (xn[1] - x[1]).abs();
         let dalpha = (xn[0] - x[0]).abs();
+        x_prev = x;
         x = xn;
         last_ata = ata;
         passes = pass;
-        // Residual with this pass's weights and solution (for the uncertainty).
-        let mut rss = 0.0;
-        let mut i = lo;
-        while i < hi {
-            let f = freq_hz[i];
-            let wp = f / fc;
-            let u = (f - f_mid) / f_half;
-            let hk = value(i) * inv_scale;
-            let wt = if have_prev {
-                // Same weight as in the accumulation above (previous solution); recomputed
-                // from the stored one is not available, so use the new one: at convergence
-                // they agree.
-                let d = Complex::new(1.0 + x[0] - wp * wp, x[1] * wp);
-                1.0 / d.norm_sqr()
-            } else {
-                1.0
-            };
-            let d = Complex::new(x[0] - (wp * wp - 1.0), x[1] * wp);
-            let num = Complex::new(x[2], x[3])
-                + Complex::new(x[4], x[5]) * u
-                + Complex::new(x[6], x[7]) * (u * u);
-            rss += wt * (hk * d - num).norm_sqr();
-            i += stride;
-        }
-        last_rss = rss;
-        // Converged when a1 moves less than 1e-9 of itself (ζ to 1e-9 relative, far below
-        // any noise floor) and α by less than 1e-12 (f_n to 5e-13 relative).
-        if have_prev && da1 <= 1e-9 * x[1].abs() && dalpha <= 1e-12 {
+        // Converged when a1 moves less than 1e-8 of itself (ζ to 1e-8 relative, five orders
+        // below the 0.1 % noise floor of the best sweeps) and α by less than 1e-11 (f_n to
+        // 5e-12 relative).
+        if have_prev && da1 <= 1e-8 * x[1].abs() && dalpha <= 1e-11 {
             break;
         }
         have_prev = true;
+    }
+    // Residual of the final solution with the final pass's weights (for the uncertainty).
+    let mut last_rss = 0.0;
+    let mut i = lo;
+    while i < hi {
+        let f = freq_hz[i];
+        let wp = f / fc;
+        let u = (f - f_mid) / f_half;
+        let hk = value(i) * inv_scale;
+        let wt = if passes > 0 {
+            let d = Complex::new(1.0 + x_prev[0] - wp * wp, x_prev[1] * wp);
+            1.0 / d.norm_sqr()
+        } else {
+            1.0
+        };
+        let d = Complex::new(x[0] - (wp * wp - 1.0), x[1] * wp);
+        let num = Complex::new(x[2], x[3])
+            + Complex::new(x[4], x[5]) * u
+            + Complex::new(x[6], x[7]) * (u * u);
+        last_rss += wt * (hk * d - num).norm_sqr();
+        i += stride;
     }
     let a0 = 1.0 + x[0];
     let a1 = x[1];
