@@ -512,4 +512,68 @@ mod tests {
         );
         assert!(e.contains("z.csv line 2: missing z_im_ohm"), "{e}");
     }
+
+    #[test]
+    fn simulate_calibrate_classify_end_to_end() {
+        let dir = std::env::temp_dir().join(format!("hubwatch-bolts-cli-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let sim = SimulateBoltsArgs {
+            torques: vec![0.0, 1.0, 5.0, 10.0, 15.0, 20.0],
+            washers: 7,
+            repeats: 1,
+            seed: 3,
+            points: 801,
+            f_start_hz: 40e3,
+            f_stop_hz: 60e3,
+            noise_rel: 0.002,
+            scatter: 0.04,
+            out: dir.join("sweeps"),
+        };
+        let mut out = Vec::new();
+        sim.run(&mut out).unwrap();
+        assert!(String::from_utf8_lossy(&out).starts_with("wrote 42 sweeps"));
+        let cal_path = dir.join("cal.toml");
+        let cal = CalibrateArgs {
+            input: dir.join("sweeps"),
+            out: cal_path.clone(),
+            method: MethodArg::Rfp,
+            loose_max_ftlb: 1.0,
+            band_sigmas: 2.5,
+            widen: false,
+        };
+        cal.run(&mut out).unwrap();
+        let c = load_calibration(Some(&cal_path)).unwrap();
+        // Seven washers at 4 % scatter: the slope within 10 % of the simulator's
+        // ≈ 0.0843 %/ft-lb for ζ_e (0.963 × 0.0875 %), ample for 28 points.
+        assert!(
+            (c.damping_per_ftlb / 0.000_843 - 1.0).abs() < 0.10,
+            "{}",
+            c.damping_per_ftlb
+        );
+        let mut out = Vec::new();
+        let cls = ClassifyArgs {
+            calibration: Some(cal_path),
+            method: MethodArg::Rfp,
+            red_below_ftlb: 6.0,
+            green_above_ftlb: 14.0,
+            sweeps: vec![
+                dir.join("sweeps/w00_t0_r0.csv"),
+                dir.join("sweeps/w03_t20_r0.csv"),
+            ],
+        };
+        cls.run(&mut out).unwrap();
+        let text = String::from_utf8_lossy(&out);
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(lines[1].contains(" red "), "{text}");
+        assert!(lines[2].contains(" green "), "{text}");
+        // A bad file is named with its line.
+        std::fs::write(dir.join("bad.csv"), "freq_hz,z_re_ohm,z_im_ohm\n1,2,x\n").unwrap();
+        let bad = ClassifyArgs {
+            sweeps: vec![dir.join("bad.csv")],
+            ..cls
+        };
+        let e = format!("{:#}", bad.run(&mut Vec::new()).unwrap_err());
+        assert!(e.contains("bad.csv line 2: bad z_im_ohm"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

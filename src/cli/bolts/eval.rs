@@ -246,7 +246,7 @@ impl EvalBoltsArgs {
         }
 
         // 3. Hub torque campaign.
-        let n_hubs = if self.quick { 60 } else { 400 };
+        let n_hubs = if self.quick { 60 } else { 1000 };
         let hc = HubTorqueCampaign {
             washer,
             seed: self.seed_test,
@@ -268,6 +268,51 @@ impl EvalBoltsArgs {
             100.0 * washer.damping_scatter
         )?;
         score_table(out, &s)?;
+
+        // 3b. Scatter sets the ceiling: recalibrate and retest at other scatter levels.
+        let n_hubs_s = if self.quick { 30 } else { 300 };
+        writeln!(
+            out,
+            "\n## Accuracy against washer scatter (calibration seed {} recalibrated at each level, test seed {}, \
+             {n_hubs_s} hubs x 6)\n",
+            self.seed_cal, self.seed_test
+        )?;
+        writeln!(
+            out,
+            "| damping scatter (1σ) | s/b | nominal accuracy | torque RMSE | coverage | status accuracy | red<->green (status) | under-calls |"
+        )?;
+        writeln!(out, "|---|---|---|---|---|---|---|---|")?;
+        for &sc in &[0.02, 0.03, 0.04, 0.05] {
+            let w = WasherConfig {
+                damping_scatter: sc,
+                ..washer
+            };
+            let camp = CalibrationCampaign {
+                washer: w,
+                ..default_calibration_campaign(self.seed_cal)
+            };
+            let (smp, _) = camp.samples(&mut est)?;
+            let c =
+                Calibration::fit(&smp, FitOptions::default()).context("fitting the calibration")?;
+            let hc = HubTorqueCampaign {
+                washer: w,
+                n_hubs: n_hubs_s,
+                ..hc
+            };
+            let s = hc.run(ClassifierConfig::default(), c, |_, _| {})?;
+            writeln!(
+                out,
+                "| {:.0} % | {:.2} ft-lb | {:.2} % | {:.3} ft-lb | {:.2} % | {:.2} % | {} | {} |",
+                100.0 * sc,
+                c.residual_std / c.damping_per_ftlb,
+                100.0 * s.accuracy(),
+                s.rmse_ftlb(),
+                100.0 * s.coverage(),
+                100.0 * s.status_accuracy(),
+                s.red_green_status(),
+                s.under_calls
+            )?;
+        }
 
         // 4. CX-100 scenario.
         let scen = HubScenarioConfig {
