@@ -178,6 +178,9 @@ pub enum ClassifierError {
         /// Green threshold.
         green_above_ftlb: f64,
     },
+    /// An estimator setting is out of range.
+    #[error(transparent)]
+    Estimator(#[from] crate::impedance::EstimatorConfigError),
     /// `max_bolts` is 0 or above 4096.
     #[error("max_bolts {max_bolts} outside 1-4096")]
     BadMaxBolts {
@@ -320,7 +323,8 @@ impl BoltClassifier {
     /// Builds the classifier: estimator workspace and room for `max_bolts` bolt states.
     ///
     /// # Errors
-    /// [`ClassifierError::BadThresholds`], [`ClassifierError::BadMaxBolts`].
+    /// [`ClassifierError::BadThresholds`], [`ClassifierError::BadMaxBolts`],
+    /// [`ClassifierError::Estimator`] (names the field).
     pub fn new(cfg: ClassifierConfig, cal: Calibration) -> Result<Self, ClassifierError> {
         let t = cfg.thresholds;
         if !(t.red_below_ftlb >= 0.0
@@ -337,6 +341,7 @@ impl BoltClassifier {
                 max_bolts: cfg.max_bolts,
             });
         }
+        cfg.estimator.validate()?;
         Ok(Self {
             cfg,
             cal,
@@ -507,6 +512,19 @@ mod tests {
             BoltClassifier::new(cfg, cal),
             Err(ClassifierError::BadMaxBolts { .. })
         ));
+        let estimator = EstimatorConfig {
+            min_snr: 0.0,
+            ..EstimatorConfig::default()
+        };
+        let e = BoltClassifier::new(
+            ClassifierConfig {
+                estimator,
+                ..Default::default()
+            },
+            cal,
+        )
+        .unwrap_err();
+        assert_eq!(e.to_string(), "estimator.min_snr = 0 outside 1-1000000");
         let cfg = ClassifierConfig {
             max_bolts: 1,
             ..Default::default()
@@ -517,5 +535,25 @@ mod tests {
         assert_eq!(r.invalid, Some(InvalidReason::UnknownBolt { bolt_id: 2 }));
         assert_eq!(r.status.code(), 3);
         assert_eq!(r.reason, 17);
+    }
+
+    #[test]
+    fn config_toml_defaults_and_typos() {
+        let c: ClassifierConfig = toml::from_str("").unwrap();
+        assert_eq!(c, ClassifierConfig::default());
+        let c: ClassifierConfig =
+            toml::from_str("hysteresis_sweeps = 2\n[thresholds]\nred_below_ftlb = 5.0\n[estimator]\nmethod = \"half-power\"\n")
+                .unwrap();
+        assert_eq!(c.hysteresis_sweeps, 2);
+        assert_eq!(c.thresholds.red_below_ftlb, 5.0);
+        assert_eq!(c.thresholds.green_above_ftlb, 14.0);
+        assert_eq!(c.estimator.method, crate::impedance::Method::HalfPower);
+        assert!(toml::from_str::<ClassifierConfig>("hysteresis = 2\n").is_err());
+        let text = toml::to_string(&ClassifierConfig::default()).unwrap();
+        eprintln!("{text}");
+        assert_eq!(
+            toml::from_str::<ClassifierConfig>(&text).unwrap(),
+            ClassifierConfig::default()
+        );
     }
 }

@@ -63,6 +63,56 @@ pub struct EstimatorConfig {
     pub edge_points: usize,
 }
 
+/// An [`EstimatorConfig`] field outside its documented range.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("estimator.{key} = {value} outside {min}-{max}")]
+pub struct EstimatorConfigError {
+    /// Field name.
+    pub key: &'static str,
+    /// Configured value.
+    pub value: f64,
+    /// Lowest allowed.
+    pub min: f64,
+    /// Highest allowed.
+    pub max: f64,
+}
+
+impl EstimatorConfig {
+    /// Checks every field against its documented range.
+    ///
+    /// # Errors
+    /// The first field out of range, by name.
+    pub fn validate(&self) -> Result<(), EstimatorConfigError> {
+        let checks: [(&'static str, f64, f64, f64); 9] = [
+            (
+                "max_points",
+                self.max_points as f64,
+                MIN_SWEEP_POINTS as f64,
+                65536.0,
+            ),
+            ("min_ppb", self.min_ppb, 1.0, 100.0),
+            ("min_snr", self.min_snr, 1.0, 1e6),
+            ("max_damping_ratio", self.max_damping_ratio, 1e-4, 0.5),
+            ("fit_half_width_bw", self.fit_half_width_bw, 1.0, 10.0),
+            ("max_fit_points", self.max_fit_points as f64, 16.0, 1601.0),
+            ("max_passes", f64::from(self.max_passes), 1.0, 50.0),
+            ("second_peak_rel", self.second_peak_rel, 0.01, 1.0),
+            ("edge_points", self.edge_points as f64, 2.0, 64.0),
+        ];
+        for (key, value, min, max) in checks {
+            if !(value >= min && value <= max) {
+                return Err(EstimatorConfigError {
+                    key,
+                    value,
+                    min,
+                    max,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for EstimatorConfig {
     fn default() -> Self {
         Self {

@@ -24,7 +24,9 @@ pub mod halfpower;
 pub mod pzt;
 pub mod rfp;
 
-pub use estimate::{DampingEstimate, DampingEstimator, EstimatorConfig, Method};
+pub use estimate::{
+    DampingEstimate, DampingEstimator, EstimatorConfig, EstimatorConfigError, Method,
+};
 
 /// Largest sweep any analyser we support produces (SCIENCE §9: 401–1601 points). Workspaces
 /// are sized for it at construction.

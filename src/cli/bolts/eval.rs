@@ -9,11 +9,12 @@ use clap::Args;
 
 use super::describe_calibration;
 use super::plots;
+use crate::bolts::damage::{ccd, mapd_pct, rmsd_pct};
 use crate::bolts::{BoltClass, Calibration, CalibrationSample, ClassifierConfig, FitOptions};
 use crate::impedance::estimate::wrong;
 use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Method, SweepBuffer};
 use crate::sim::bolts::campaign::{CalibrationCampaign, HubTorqueCampaign, Score, cx100_campaign};
-use crate::sim::bolts::hub::HubScenarioConfig;
+use crate::sim::bolts::hub::{HubScenario, HubScenarioConfig};
 use crate::sim::bolts::{WasherConfig, WasherSim};
 
 /// `hubwatch eval bolts`
@@ -360,6 +361,47 @@ impl EvalBoltsArgs {
                 let m = v.iter().sum::<f64>() / v.len().max(1) as f64;
                 write!(out, " {m:.3} |")?;
                 fig5.push((name, id, v));
+            }
+            writeln!(out)?;
+        }
+        // Park et al. metrics of Re(Y) against each bolt's own baseline sweep (t = 5 s).
+        writeln!(
+            out,
+            "\nPark et al. metrics of Re(Y) against each bolt's baseline sweep at 5 s, one sweep per phase \
+             (30, 95, 155, 215 s): RMSD % / MAPD % / CCD\n"
+        )?;
+        write!(out, "| phase |")?;
+        for id in &scen.bolt_ids {
+            write!(out, " bolt {id} |")?;
+        }
+        writeln!(out)?;
+        writeln!(out, "|---|{}", "---|".repeat(scen.bolt_ids.len()))?;
+        let mut hub = HubScenario::new(scen.clone())?;
+        let re_y = |b: &SweepBuffer| -> Vec<f64> { b.z_ohm().iter().map(|z| z.inv().re).collect() };
+        let mut base = Vec::new();
+        for &id in &scen.bolt_ids {
+            hub.sweep_into(id, 5.0, &mut buf)?;
+            base.push(re_y(&buf));
+        }
+        for (name, t_s) in [
+            ("all tight", 30.0),
+            ("bolt 4 loose", 95.0),
+            ("bolts 4, 9 loose", 155.0),
+            ("retightened", 215.0),
+        ] {
+            write!(out, "| {name} |")?;
+            for (i, &id) in scen.bolt_ids.iter().enumerate() {
+                hub.sweep_into(id, t_s, &mut buf)?;
+                let r1 = re_y(&buf);
+                let r0 = &base[i];
+                let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.3}"));
+                write!(
+                    out,
+                    " {} / {} / {} |",
+                    f(rmsd_pct(r0, &r1)),
+                    f(mapd_pct(r0, &r1)),
+                    f(ccd(r0, &r1))
+                )?;
             }
             writeln!(out)?;
         }

@@ -235,4 +235,22 @@ mod tests {
             Err(SimError::UnknownBolt { bolt_id: 4 })
         ));
     }
+
+    #[test]
+    fn config_toml_defaults_and_typos() {
+        // An empty table is the default scenario; a typo is an error (deny_unknown_fields).
+        let c: HubScenarioConfig = toml::from_str("").unwrap();
+        assert_eq!(c, HubScenarioConfig::default());
+        let c: HubScenarioConfig =
+            toml::from_str("seed = 7\n[washer]\ndamping_scatter = 0.03\n").unwrap();
+        assert_eq!(c.seed, 7);
+        assert_eq!(c.washer.damping_scatter, 0.03);
+        assert!(toml::from_str::<HubScenarioConfig>("sede = 7\n").is_err());
+        let text = toml::to_string(&HubScenarioConfig::default()).unwrap();
+        eprintln!("{text}");
+        assert_eq!(
+            toml::from_str::<HubScenarioConfig>(&text).unwrap(),
+            HubScenarioConfig::default()
+        );
+    }
 }
