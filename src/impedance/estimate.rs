@@ -330,11 +330,21 @@ impl DampingEstimator {
                 min: self.cfg.min_snr,
             });
         }
-        // 5-point moving average of r for the neighbouring-peak check (truncated at the ends).
+        // 5-point moving average of r for the neighbouring-peak check (truncated at the
+        // ends), only where the check looks: ±3 bandwidths, plus 2 points for its
+        // local-maximum test.
         let sm = &mut self.scratch[..n];
-        for j in 0..n {
-            let (a, b) = (j.saturating_sub(2), (j + 2).min(n - 1));
-            sm[j] = r[a..=b].iter().sum::<f64>() / (b - a + 1) as f64;
+        let lo3 = freq_hz
+            .partition_point(|&f| f < hp.peak_freq_hz - 3.0 * bw)
+            .saturating_sub(3);
+        let hi3 = (freq_hz.partition_point(|&f| f <= hp.peak_freq_hz + 3.0 * bw) + 3).min(n);
+        for j in lo3..hi3 {
+            sm[j] = if j >= 2 && j + 2 < n {
+                0.2 * (r[j - 2] + r[j - 1] + r[j] + r[j + 1] + r[j + 2])
+            } else {
+                let (a, b) = (j.saturating_sub(2), (j + 2).min(n - 1));
+                r[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+            };
         }
         if let Some(freq_hz) = second_peak(freq_hz, sm, &hp, self.cfg.second_peak_rel, noise_std) {
             return Err(InvalidReason::MultiplePeaks { freq_hz });
