@@ -266,16 +266,21 @@ impl DampingEstimator {
         let c0_f = c0 / (2.0 * mf);
         let slope = (g_hi - g_lo) / (f_hi - f_lo);
         let r = &mut self.r[..n];
-        let mut k = 0;
-        let mut ymax = 0.0f64;
+        let c = g_lo - slope * f_lo;
         for i in 0..n {
-            r[i] = y[i].re - (g_lo + slope * (freq_hz[i] - f_lo));
-            if r[i] > r[k] {
-                k = i;
-            }
-            ymax = ymax.max(self.scratch[i]);
+            r[i] = y[i].re - (c + slope * freq_hz[i]);
         }
-        let pk = r[k];
+        // Separate, branch-light scans (all values are finite here, so plain comparisons).
+        let (mut k, mut pk) = (0, r[0]);
+        for (i, &v) in r.iter().enumerate() {
+            if v > pk {
+                (k, pk) = (i, v);
+            }
+        }
+        let mut ymax = 0.0f64;
+        for &v in &self.scratch[..n] {
+            ymax = if v > ymax { v } else { ymax };
+        }
         if pk <= 0.0 {
             return Err(InvalidReason::NoPeak);
         }
