@@ -405,6 +405,54 @@ impl EvalBoltsArgs {
             }
             writeln!(out)?;
         }
+        // Hysteresis: light changes over the scenario with and without it.
+        let flips = |rs: &[crate::sim::bolts::campaign::ScenarioReading]| -> usize {
+            let mut last: Vec<(u32, Option<BoltClass>)> = Vec::new();
+            let mut n = 0;
+            for r in rs {
+                let Some(c) = r.reading.status.class() else {
+                    continue;
+                };
+                match last.iter_mut().find(|(id, _)| *id == r.reading.bolt_id) {
+                    Some((_, prev)) => {
+                        n += usize::from(*prev != Some(c));
+                        *prev = Some(c);
+                    }
+                    None => last.push((r.reading.bolt_id, Some(c))),
+                }
+            }
+            n
+        };
+        let true_changes = {
+            let th = ClassifierConfig::default().thresholds;
+            let mut last: Vec<(u32, BoltClass)> = Vec::new();
+            let mut n = 0;
+            for r in &readings {
+                let c = th.class(r.true_torque_ftlb);
+                match last.iter_mut().find(|(id, _)| *id == r.reading.bolt_id) {
+                    Some((_, prev)) => {
+                        n += usize::from(*prev != c);
+                        *prev = c;
+                    }
+                    None => last.push((r.reading.bolt_id, c)),
+                }
+            }
+            n
+        };
+        let hyst = ClassifierConfig {
+            hysteresis_sweeps: 2,
+            ..ClassifierConfig::default()
+        };
+        let (s_h, readings_h) = cx100_campaign(scen.clone(), hyst, cal)?;
+        writeln!(
+            out,
+            "\nStatus changes over the scenario (the true class changes {true_changes} times): \
+             {} without hysteresis, {} with `hysteresis_sweeps = 2` (red↔green {}, under-calls {}).",
+            flips(&readings),
+            flips(&readings_h),
+            s_h.red_green_status(),
+            s_h.under_calls
+        )?;
         let loose_green = readings
             .iter()
             .filter(|r| {

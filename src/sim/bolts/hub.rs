@@ -246,6 +246,11 @@ mod tests {
         assert_eq!(c.seed, 7);
         assert_eq!(c.washer.damping_scatter, 0.03);
         assert!(toml::from_str::<HubScenarioConfig>("sede = 7\n").is_err());
+        let c: HubScenarioConfig = toml::from_str(
+            "[washer]\ncoupled = { freq_ratio = 1.04, damping_ratio = 0.005, mass_kg = 0.05, above_ftlb = 10.0 }\n",
+        )
+        .unwrap();
+        assert_eq!(c.washer.coupled.map(|c| c.freq_ratio), Some(1.04));
         let text = toml::to_string(&HubScenarioConfig::default()).unwrap();
         eprintln!("{text}");
         assert_eq!(
