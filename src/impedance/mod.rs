@@ -9,6 +9,7 @@
 //! - [`rfp`]: rational-fraction-polynomial fit (Levy start, Sanathanan–Koerner passes).
 //! - [`estimate`]: the sweep-to-damping pipeline with every validity check, allocation-free
 //!   after construction ([`DampingEstimator`]).
+//! - [`wrong`]: the two wrong estimators, kept to show their bias.
 //!
 //! # Units and invariants
 //! Frequencies in Hz, impedance in ohm, admittance in siemens, capacitance in farad.
@@ -19,10 +20,12 @@
 
 use nalgebra::Complex;
 
+mod checks;
 pub mod estimate;
 pub mod halfpower;
 pub mod pzt;
 pub mod rfp;
+pub mod wrong;
 
 pub use estimate::{
     DampingEstimate, DampingEstimator, EstimatorConfig, EstimatorConfigError, Method,

@@ -11,7 +11,7 @@ use super::describe_calibration;
 use super::plots;
 use crate::bolts::damage::{ccd, mapd_pct, rmsd_pct};
 use crate::bolts::{BoltClass, Calibration, CalibrationSample, ClassifierConfig, FitOptions};
-use crate::impedance::estimate::wrong;
+use crate::impedance::wrong;
 use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Method, SweepBuffer};
 use crate::sim::bolts::campaign::{CalibrationCampaign, HubTorqueCampaign, Score, cx100_campaign};
 use crate::sim::bolts::hub::{HubScenario, HubScenarioConfig};

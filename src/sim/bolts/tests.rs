@@ -1,7 +1,7 @@
 //! Estimators on simulated PZT sweeps against the exact coupled-mode damping.
 
 use super::*;
-use crate::impedance::estimate::wrong;
+use crate::impedance::wrong;
 use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Method};
 
 const TORQUES: [f64; 7] = [0.0, 1.0, 5.0, 10.0, 15.0, 20.0, 25.0];
