@@ -356,6 +356,31 @@ mod tests {
     }
 
     #[test]
+    fn prediction_widening_grows_away_from_the_mean() {
+        let opt = FitOptions {
+            widen_prediction: true,
+            ..FitOptions::default()
+        };
+        let c = Calibration::fit(&line_samples(0.006, 0.000_8, 0.000_1, 6, 4), opt).unwrap();
+        let plain = Calibration {
+            widen_prediction: false,
+            ..c
+        };
+        let half = |c: &Calibration, t: f64| {
+            let i = c.inverse(c.damping_at(t));
+            0.5 * (i.hi_ftlb - i.lo_ftlb)
+        };
+        // At T̄ the factor is √(1 + 1/n); at T̄ ± d it is √(1 + 1/n + d²/S_TT).
+        let n = c.n_points as f64;
+        let k0 = half(&c, c.torque_mean_ftlb) / half(&plain, c.torque_mean_ftlb);
+        assert!((k0 - (1.0 + 1.0 / n).sqrt()).abs() < 1e-12);
+        let d = 10.0;
+        let k1 = half(&c, c.torque_mean_ftlb + d) / half(&plain, c.torque_mean_ftlb + d);
+        assert!((k1 - (1.0 + 1.0 / n + d * d / c.torque_sxx_ftlb2).sqrt()).abs() < 1e-12);
+        assert!(k1 > k0);
+    }
+
+    #[test]
     fn toml_round_trip_and_shipped_default() {
         let c = Calibration::fit(
             &line_samples(0.006, 0.000_8, 0.000_1, 5, 3),

@@ -32,6 +32,12 @@ pub struct EvalBoltsArgs {
     /// Seed of the test washers and noise.
     #[arg(long, default_value_t = 2)]
     pub seed_test: u64,
+    /// Washer-to-washer damping scatter, 1σ fraction (calibration and test populations).
+    #[arg(long, default_value_t = 0.04)]
+    pub scatter: f64,
+    /// Measurement noise, std of Re and Im relative to |Z|.
+    #[arg(long, default_value_t = 0.002)]
+    pub noise_rel: f64,
 }
 
 /// The calibration campaign behind `calibration/default.toml`.
@@ -108,7 +114,14 @@ impl EvalBoltsArgs {
     /// # Errors
     /// Simulator or classifier set-up errors, or when a figure cannot be written.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
-        let washer = WasherConfig::default();
+        if !(0.0..=0.2).contains(&self.scatter) || !(0.0..=0.1).contains(&self.noise_rel) {
+            anyhow::bail!("--scatter must be in 0-0.2 and --noise-rel in 0-0.1");
+        }
+        let washer = WasherConfig {
+            damping_scatter: self.scatter,
+            noise_rel: self.noise_rel,
+            ..WasherConfig::default()
+        };
         let sw = washer.sweep;
         writeln!(
             out,
@@ -214,7 +227,10 @@ impl EvalBoltsArgs {
         }
 
         // 2. Calibration.
-        let camp = default_calibration_campaign(self.seed_cal);
+        let camp = CalibrationCampaign {
+            washer,
+            ..default_calibration_campaign(self.seed_cal)
+        };
         let mut samples: Vec<CalibrationSample> = Vec::new();
         let mut n_invalid = 0;
         camp.run(|s| match est.estimate(s.sweep.freq_hz(), s.sweep.z_ohm()) {
