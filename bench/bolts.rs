@@ -45,6 +45,14 @@ fn main() {
     }
     let cal = Calibration::default_shipped().expect("shipped calibration");
     let mut clf = BoltClassifier::new(ClassifierConfig::default(), cal).expect("classifier");
+    let gn_cfg = ClassifierConfig {
+        estimator: EstimatorConfig {
+            gauss_newton_passes: 1,
+            ..EstimatorConfig::default()
+        },
+        ..ClassifierConfig::default()
+    };
+    let mut clf_gn = BoltClassifier::new(gn_cfg, cal).expect("classifier");
     let mut hp = DampingEstimator::new(EstimatorConfig {
         method: Method::HalfPower,
         ..EstimatorConfig::default()
@@ -52,6 +60,7 @@ fn main() {
 
     let mut t_clf = Vec::with_capacity(ITERS);
     let mut t_hp = Vec::with_capacity(ITERS);
+    let mut t_gn = Vec::with_capacity(ITERS);
     let mut invalid = 0usize;
     for i in 0..WARMUP + ITERS {
         let s = &sweeps[i % N_SWEEPS];
@@ -60,11 +69,14 @@ fn main() {
         let t1 = Instant::now();
         let e = hp.estimate(black_box(s.freq_hz()), black_box(s.z_ohm()));
         let t2 = Instant::now();
-        black_box((&r, &e));
+        let g = clf_gn.classify(1, black_box(s.freq_hz()), black_box(s.z_ohm()));
+        let t3 = Instant::now();
+        black_box((&r, &e, &g));
         invalid += usize::from(r.invalid.is_some());
         if i >= WARMUP {
             t_clf.push((t1 - t0).as_nanos() as u64);
             t_hp.push((t2 - t1).as_nanos() as u64);
+            t_gn.push((t3 - t2).as_nanos() as u64);
         }
     }
     println!(
@@ -72,4 +84,5 @@ fn main() {
     );
     percentiles("classify (RFP estimate + classify)", &mut t_clf);
     percentiles("half-power estimate only", &mut t_hp);
+    percentiles("classify, RFP + 1 Gauss-Newton", &mut t_gn);
 }

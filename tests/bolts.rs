@@ -5,7 +5,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use hubwatch::bolts::{BoltClassifier, BoltStatusCode, Calibration, ClassifierConfig};
-use hubwatch::impedance::{MAX_SWEEP_POINTS, SweepBuffer};
+use hubwatch::impedance::{EstimatorConfig, MAX_SWEEP_POINTS, SweepBuffer};
 use hubwatch::sim::bolts::hub::{HubScenario, HubScenarioConfig};
 
 /// Counts every allocation made in this test binary (it holds one test, so no other
@@ -34,6 +34,14 @@ static GLOBAL: Counting = Counting;
 fn live_path_is_allocation_free_and_scenario_reads_right() {
     let cal = Calibration::default_shipped().unwrap();
     let mut clf = BoltClassifier::new(ClassifierConfig::default(), cal).unwrap();
+    let gn = ClassifierConfig {
+        estimator: EstimatorConfig {
+            gauss_newton_passes: 1,
+            ..EstimatorConfig::default()
+        },
+        ..ClassifierConfig::default()
+    };
+    let mut clf_gn = BoltClassifier::new(gn, cal).unwrap();
     let mut hub = HubScenario::new(HubScenarioConfig::default()).unwrap();
     let mut buf = SweepBuffer::with_capacity(MAX_SWEEP_POINTS);
     let ids = hub.bolt_ids().to_vec();
@@ -45,6 +53,7 @@ fn live_path_is_allocation_free_and_scenario_reads_right() {
         for &id in &ids {
             let truth = hub.sweep_into(id, t_s, &mut buf).unwrap();
             let r = clf.classify(id, buf.freq_hz(), buf.z_ohm());
+            let g = clf_gn.classify(id, buf.freq_hz(), buf.z_ohm());
             let expect = if truth.torque_ftlb <= 0.0 {
                 BoltStatusCode::Red
             } else if truth.torque_ftlb >= 25.0 {
@@ -52,14 +61,14 @@ fn live_path_is_allocation_free_and_scenario_reads_right() {
             } else {
                 continue; // on a ramp
             };
-            wrong += usize::from(r.status != expect);
+            wrong += usize::from(r.status != expect) + usize::from(g.status != expect);
         }
     }
     let after = ALLOCS.load(Ordering::Relaxed);
     assert_eq!(
         after - before,
         0,
-        "allocations on the live path (simulate + classify)"
+        "allocations on the live path (simulate + classify, with and without Gauss-Newton)"
     );
     assert_eq!(wrong, 0);
 }

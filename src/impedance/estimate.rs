@@ -57,6 +57,8 @@ pub struct EstimatorConfig {
     pub max_fit_points: usize,
     /// Sanathanan–Koerner passes after the Levy start, 1–50.
     pub max_passes: u32,
+    /// Gauss–Newton passes on the output error after SK, 0–10 (0 = off).
+    pub gauss_newton_passes: u32,
     /// A second local maximum within ±3 bandwidths and at least this fraction of the main
     /// peak marks the sweep as several peaks.
     pub second_peak_rel: f64,
@@ -84,7 +86,7 @@ impl EstimatorConfig {
     /// # Errors
     /// The first field out of range, by name.
     pub fn validate(&self) -> Result<(), EstimatorConfigError> {
-        let checks: [(&'static str, f64, f64, f64); 9] = [
+        let checks: [(&'static str, f64, f64, f64); 10] = [
             (
                 "max_points",
                 self.max_points as f64,
@@ -97,6 +99,12 @@ impl EstimatorConfig {
             ("fit_half_width_bw", self.fit_half_width_bw, 1.0, 10.0),
             ("max_fit_points", self.max_fit_points as f64, 16.0, 1601.0),
             ("max_passes", f64::from(self.max_passes), 1.0, 50.0),
+            (
+                "gauss_newton_passes",
+                f64::from(self.gauss_newton_passes),
+                0.0,
+                10.0,
+            ),
             ("second_peak_rel", self.second_peak_rel, 0.01, 1.0),
             ("edge_points", self.edge_points as f64, 2.0, 64.0),
         ];
@@ -125,6 +133,7 @@ impl Default for EstimatorConfig {
             fit_half_width_bw: 3.0,
             max_fit_points: 160,
             max_passes: 8,
+            gauss_newton_passes: 0,
             second_peak_rel: 0.2,
             edge_points: 8,
         }
@@ -380,7 +389,13 @@ impl DampingEstimator {
                 center_hz: hp.peak_freq_hz,
                 divide_by_iw: true,
             };
-            let fit = fit_rfp(freq_hz, y, win, self.cfg.max_passes)?;
+            let fit = fit_rfp(
+                freq_hz,
+                y,
+                win,
+                self.cfg.max_passes,
+                self.cfg.gauss_newton_passes,
+            )?;
             if !(fit.damping_ratio > 0.0 && fit.damping_ratio <= self.cfg.max_damping_ratio) {
                 return Err(InvalidReason::NonPhysicalFit {
                     damping_ratio: fit.damping_ratio,

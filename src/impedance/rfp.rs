@@ -67,6 +67,7 @@ pub fn fit_rfp(
     h: &[Complex<f64>],
     win: RfpWindow,
     max_passes: u32,
+    gn_passes: u32,
 ) -> Result<RfpFit, InvalidReason> {
     let hi = win.hi.min(freq_hz.len()).min(h.len());
     let lo = win.lo.min(hi);
@@ -217,6 +218,28 @@ pub fn fit_rfp(
         last_rss += wt * (hk * d - num).norm_sqr();
         i += stride;
     }
+    // Optional Gauss–Newton passes on the output error h − N/D (the least-squares
+    // estimate proper; SK's re-weighted equation error leaves a bias that grows with noise).
+    // A pass that does not lower the cost is rejected and ends the refinement.
+    if gn_passes > 0 {
+        let g = |x: &SVector<f64, NP>| {
+            gn_normal(
+                freq_hz, &value, lo, hi, stride, fc, f_mid, f_half, inv_scale, x,
+            )
+        };
+        let ((mut jtj, mut cost), mut jtr) = g(&x);
+        for _ in 0..gn_passes {
+            let Some(ch) = jtj.cholesky() else { break };
+            let xn = x + ch.solve(&jtr);
+            let ((jn, cn), rn) = g(&xn);
+            if cn.is_nan() || cn >= cost || !xn.iter().all(|v| v.is_finite()) {
+                break;
+            }
+            (x, jtj, cost, jtr) = (xn, jn, cn, rn);
+        }
+        last_ata = jtj;
+        last_rss = cost;
+    }
     let a0 = 1.0 + x[0];
     let a1 = x[1];
     if !(a0 > 0.0 && a1 > 0.0) {
@@ -248,6 +271,168 @@ pub fn fit_rfp(
     })
 }
 
+/// Gauss–Newton normal matrix `JᵀJ`, cost `Σ|h − N/D|²` and gradient `Jᵀr` at `x`
+/// (Re and Im of each point are two real rows), column by column: the reference for the
+/// moment form [`gn_normal`].
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+fn gn_normal_direct(
+    freq_hz: &[f64],
+    value: &impl Fn(usize) -> Complex<f64>,
+    lo: usize,
+    hi: usize,
+    stride: usize,
+    fc: f64,
+    f_mid: f64,
+    f_half: f64,
+    inv_scale: f64,
+    x: &SVector<f64, NP>,
+) -> ((SMatrix<f64, NP, NP>, f64), SVector<f64, NP>) {
+    let mut jtj = SMatrix::<f64, NP, NP>::zeros();
+    let mut jtr = SVector::<f64, NP>::zeros();
+    let mut cost = 0.0;
+    let mut i = lo;
+    while i < hi {
+        let f = freq_hz[i];
+        let wp = f / fc;
+        let u = (f - f_mid) / f_half;
+        let hk = value(i) * inv_scale;
+        let d = Complex::new(1.0 + x[0] - wp * wp, x[1] * wp);
+        let num = Complex::new(x[2], x[3])
+            + Complex::new(x[4], x[5]) * u
+            + Complex::new(x[6], x[7]) * (u * u);
+        let inv_d = d.inv();
+        let m = num * inv_d;
+        let r = hk - m;
+        cost += r.norm_sqr();
+        // Columns of ∂m/∂x: −N/D², −iω'N/D², then (1, i, u, iu, u², iu²)/D.
+        let md = -m * inv_d;
+        let one = inv_d;
+        let cols = [
+            md,
+            md * Complex::new(0.0, wp),
+            one,
+            one * Complex::new(0.0, 1.0),
+            one * u,
+            one * Complex::new(0.0, u),
+            one * (u * u),
+            one * Complex::new(0.0, u * u),
+        ];
+        for a in 0..NP {
+            jtr[a] += cols[a].re * r.re + cols[a].im * r.im;
+            for b in a..NP {
+                jtj[(a, b)] += cols[a].re * cols[b].re + cols[a].im * cols[b].im;
+            }
+        }
+        i += stride;
+    }
+    for a in 0..NP {
+        for b in 0..a {
+            jtj[(a, b)] = jtj[(b, a)];
+        }
+    }
+    ((jtj, cost), jtr)
+}
+
+/// Gauss–Newton normal matrix `JᵀJ`, cost `Σ|h − N/D|²` and gradient `Jᵀr` at `x`.
+///
+/// Math note: with `q = 1/D`, `m = Nq` and `A = ∂m/∂α = −mq`, the columns of `∂m/∂x` are
+/// `A, iω'A, q, iq, uq, iuq, u²q, iu²q`. Their real inner products `Re(c̄_a c_b)` reduce to
+/// moments of `|A|²`, `P = Āq` and `|q|²`: (α, a1) is diagonal, `⟨A, u^j q⟩ = Re P u^j`,
+/// `⟨A, iu^j q⟩ = −Im P u^j`, `⟨iω'A, u^j q⟩ = ω' Im P u^j`, `⟨iω'A, iu^j q⟩ = ω' Re P u^j`, and
+/// both numerator blocks are the Hankel matrix of `Σ|q|² u^k` with no coupling between them.
+/// 29 sums per point instead of 44 complex products (checked against the column-by-column
+/// form in the tests).
+#[allow(clippy::too_many_arguments)]
+fn gn_normal(
+    freq_hz: &[f64],
+    value: &impl Fn(usize) -> Complex<f64>,
+    lo: usize,
+    hi: usize,
+    stride: usize,
+    fc: f64,
+    f_mid: f64,
+    f_half: f64,
+    inv_scale: f64,
+    x: &SVector<f64, NP>,
+) -> ((SMatrix<f64, NP, NP>, f64), SVector<f64, NP>) {
+    let (mut a2, mut a2w, mut cost, mut ar, mut ai) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut q2 = [0.0f64; 5];
+    let (mut pr, mut pi, mut wpi, mut wpr, mut qr, mut qi) = (
+        [0.0f64; 3],
+        [0.0f64; 3],
+        [0.0f64; 3],
+        [0.0f64; 3],
+        [0.0f64; 3],
+        [0.0f64; 3],
+    );
+    let mut i = lo;
+    while i < hi {
+        let f = freq_hz[i];
+        let wp = f / fc;
+        let u = (f - f_mid) / f_half;
+        let hk = value(i) * inv_scale;
+        let d = Complex::new(1.0 + x[0] - wp * wp, x[1] * wp);
+        let num = Complex::new(x[2], x[3])
+            + Complex::new(x[4], x[5]) * u
+            + Complex::new(x[6], x[7]) * (u * u);
+        let q = d.inv();
+        let m = num * q;
+        let r = hk - m;
+        cost += r.norm_sqr();
+        let a = -m * q;
+        let an = a.norm_sqr();
+        a2 += an;
+        a2w += wp * wp * an;
+        let p = a.conj() * q;
+        let ar_c = a.conj() * r;
+        ar += ar_c.re;
+        ai += wp * ar_c.im;
+        let qn = q.norm_sqr();
+        let qrc = q.conj() * r;
+        let uj = [1.0, u, u * u];
+        for j in 0..3 {
+            pr[j] += p.re * uj[j];
+            pi[j] += p.im * uj[j];
+            wpi[j] += wp * p.im * uj[j];
+            wpr[j] += wp * p.re * uj[j];
+            qr[j] += qrc.re * uj[j];
+            qi[j] += qrc.im * uj[j];
+        }
+        q2[0] += qn;
+        q2[1] += qn * u;
+        q2[2] += qn * u * u;
+        q2[3] += qn * u * u * u;
+        q2[4] += qn * u * u * u * u;
+        i += stride;
+    }
+    let mut jtj = SMatrix::<f64, NP, NP>::zeros();
+    let mut jtr = SVector::<f64, NP>::zeros();
+    jtj[(0, 0)] = a2;
+    jtj[(1, 1)] = a2w;
+    jtr[0] = ar;
+    jtr[1] = ai;
+    for j in 0..3 {
+        let (br, bi) = (2 + 2 * j, 3 + 2 * j);
+        jtj[(0, br)] = pr[j];
+        jtj[(0, bi)] = -pi[j];
+        jtj[(1, br)] = wpi[j];
+        jtj[(1, bi)] = wpr[j];
+        jtr[br] = qr[j];
+        jtr[bi] = qi[j];
+        for k in 0..3 {
+            jtj[(br, 2 + 2 * k)] = q2[j + k];
+            jtj[(bi, 3 + 2 * k)] = q2[j + k];
+        }
+    }
+    for a in 0..NP {
+        for b in 0..a {
+            jtj[(a, b)] = jtj[(b, a)];
+        }
+    }
+    ((jtj, cost), jtr)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,6 +441,25 @@ mod tests {
 
     fn receptance(f: f64, zeta: f64) -> Complex<f64> {
         Complex::new(1.0 - f * f, 2.0 * zeta * f).inv()
+    }
+
+    #[test]
+    fn gauss_newton_moment_form_matches_columns() {
+        let f: Vec<f64> = (0..50).map(|i| 0.95 + 0.002 * f64::from(i)).collect();
+        let h: Vec<Complex<f64>> = f
+            .iter()
+            .map(|&x| receptance(x, 0.02) + Complex::new(0.1, -0.2))
+            .collect();
+        let value = |i: usize| h[i];
+        let x =
+            SVector::<f64, NP>::from_column_slice(&[0.01, 0.03, 0.2, -0.1, 0.05, 0.3, -0.02, 0.01]);
+        let ((j1, c1), r1) = gn_normal(&f, &value, 0, 50, 1, 1.0, 1.0, 0.05, 0.5, &x);
+        let ((j2, c2), r2) = gn_normal_direct(&f, &value, 0, 50, 1, 1.0, 1.0, 0.05, 0.5, &x);
+        // Same sums in another order: agreement to round-off (1e-12 of the largest entry).
+        let scale = j2.amax();
+        assert!((j1 - j2).amax() <= 1e-12 * scale, "{}", (j1 - j2).amax());
+        assert!((r1 - r2).amax() <= 1e-12 * r2.amax().max(1.0));
+        assert!((c1 - c2).abs() <= 1e-12 * c2);
     }
 
     #[test]
@@ -272,7 +476,7 @@ mod tests {
                 center_hz: 1.0,
                 divide_by_iw: false,
             };
-            let fit = fit_rfp(&f, &h, win, 10).unwrap();
+            let fit = fit_rfp(&f, &h, win, 10, 0).unwrap();
             // Receptance is exactly in the model class: round-off only (1e-9 relative).
             assert!(
                 (fit.damping_ratio / zeta - 1.0).abs() < 1e-9,
@@ -289,6 +493,30 @@ mod tests {
     /// (a ±3-bandwidth window gives −0.14 / 0.35 %, ±2 gives −0.21 / 0.44 %).
     #[test]
     fn rfp_at_one_percent_noise_meets_target() {
+        let (mean, std) = one_percent_noise(0);
+        eprintln!(
+            "RFP 1 % noise: bias {:+.3} %, std {:.3} %",
+            100.0 * mean,
+            100.0 * std
+        );
+        assert!(mean.abs() <= 0.002, "bias {mean}");
+        assert!(std <= 0.005, "std {std}");
+    }
+
+    /// The same set-up with 3 Gauss–Newton passes (least squares on the output error).
+    #[test]
+    fn rfp_gauss_newton_at_one_percent_noise_meets_target() {
+        let (mean, std) = one_percent_noise(3);
+        eprintln!(
+            "RFP + GN 1 % noise: bias {:+.3} %, std {:.3} %",
+            100.0 * mean,
+            100.0 * std
+        );
+        assert!(mean.abs() <= 0.002, "bias {mean}");
+        assert!(std <= 0.005, "std {std}");
+    }
+
+    fn one_percent_noise(gn: u32) -> (f64, f64) {
         let zeta = 0.02;
         let eps = 0.01;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -319,18 +547,12 @@ mod tests {
                 center_hz: 1.0,
                 divide_by_iw: false,
             };
-            let z = fit_rfp(&f, &h, win, 10).unwrap().damping_ratio / zeta - 1.0;
+            let z = fit_rfp(&f, &h, win, 10, gn).unwrap().damping_ratio / zeta - 1.0;
             s1 += z;
             s2 += z * z;
         }
         let mean = s1 / f64::from(trials);
         let std = (s2 / f64::from(trials) - mean * mean).sqrt();
-        eprintln!(
-            "RFP 1 % noise: bias {:+.3} %, std {:.3} %",
-            100.0 * mean,
-            100.0 * std
-        );
-        assert!(mean.abs() <= 0.002, "bias {mean}");
-        assert!(std <= 0.005, "std {std}");
+        (mean, std)
     }
 }

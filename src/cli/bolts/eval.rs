@@ -155,16 +155,20 @@ impl EvalBoltsArgs {
         )?;
         writeln!(out, "|---|---|---|---|---|---|")?;
         let mut est = DampingEstimator::new(EstimatorConfig::default());
+        let mut est_gn = DampingEstimator::new(EstimatorConfig {
+            gauss_newton_passes: 1,
+            ..EstimatorConfig::default()
+        });
         let mut buf = SweepBuffer::with_capacity(MAX_SWEEP_POINTS);
         for &noise in &[0.0, washer.noise_rel] {
             let cfg = WasherConfig {
                 noise_rel: noise,
                 ..washer
             };
-            let mut acc: [Acc; 4] = Default::default();
+            let mut acc: [Acc; 5] = Default::default();
             for ti in 0..=5 {
                 let t = 5.0 * f64::from(ti);
-                let mut per_t = [(0.0, 0usize); 4];
+                let mut per_t = [(0.0, 0usize); 5];
                 for w in 0..n_w {
                     let ws = WasherSim::draw(cfg, self.seed_test, w);
                     let mut rng = WasherSim::noise_rng(self.seed_test, w + 1000 * ti);
@@ -173,6 +177,9 @@ impl EvalBoltsArgs {
                     let (f, z) = (buf.freq_hz(), buf.z_ohm());
                     let r = [
                         est.estimate_with(f, z, Method::Rfp)
+                            .map(|e| e.damping_ratio),
+                        est_gn
+                            .estimate_with(f, z, Method::Rfp)
                             .map(|e| e.damping_ratio),
                         est.estimate_with(f, z, Method::HalfPower)
                             .map(|e| e.damping_ratio),
@@ -193,7 +200,7 @@ impl EvalBoltsArgs {
                         }
                     }
                 }
-                for k in 0..4 {
+                for k in 0..5 {
                     if per_t[k].1 > 0 {
                         let m = per_t[k].0 / per_t[k].1 as f64;
                         if m.abs() > acc[k].worst_mean.abs() {
@@ -204,6 +211,7 @@ impl EvalBoltsArgs {
             }
             let names = [
                 "RFP on Y (primary)",
+                "RFP on Y + 1 Gauss–Newton pass (`gauss_newton_passes = 1`)",
                 "half-power, Re(Y) half-max above baseline, exact mobility formula",
                 "Re(Y) at 1/√2 (wrong level)",
                 "naive −3 dB on raw \\|Z\\|",
