@@ -131,7 +131,7 @@ impl Default for EstimatorConfig {
             min_snr: 20.0,
             max_damping_ratio: 0.10,
             fit_half_width_bw: 3.0,
-            max_fit_points: 160,
+            max_fit_points: 100,
             max_passes: 8,
             gauss_newton_passes: 0,
             second_peak_rel: 0.2,
