@@ -17,6 +17,7 @@ pub(crate) fn first_bad_point(freq_hz: &[f64], z_ohm: &[Complex<f64>]) -> Invali
         let n2 = z.norm_sqr();
         if !(f.is_finite() && z.re.is_finite() && z.im.is_finite())
             || n2 == 0.0
+            || !n2.is_finite()
             || !(1.0 / n2).is_finite()
         {
             return InvalidReason::NonFinite { index: i };

@@ -164,6 +164,12 @@ fn every_bad_sweep_is_invalid_with_its_reason() {
         reason(&mut est, &f, &zn),
         InvalidReason::NonFinite { index: 10 }
     );
+    let mut zo = z.clone();
+    zo[12] = Complex::new(f64::MAX, f64::MAX); // |Z|² overflows
+    assert_eq!(
+        reason(&mut est, &f, &zo),
+        InvalidReason::NonFinite { index: 12 }
+    );
     let mut zi = z.clone();
     zi[11].im = f64::INFINITY;
     assert_eq!(
@@ -353,4 +359,45 @@ fn drifted_capacitance_is_invalid() {
     assert_eq!(r.status.code(), 3);
     assert_eq!(r.reason, 16);
     assert_eq!(r.reason_text(), "drifted capacitance");
+}
+
+/// Garbage in never panics: random values, huge and tiny magnitudes, random lengths.
+#[test]
+fn random_sweeps_never_panic() {
+    use rand::Rng;
+    let mut est = DampingEstimator::new(EstimatorConfig {
+        gauss_newton_passes: 1,
+        ..EstimatorConfig::default()
+    });
+    let mut rng = WasherSim::noise_rng(11, 0);
+    let good = sweep_with(WasherConfig::default(), 12.0);
+    for trial in 0..300 {
+        let n = rng.gen_range(0..1700);
+        let mut f: Vec<f64> = (0..n).map(|i| 40e3 + 25.0 * i as f64).collect();
+        let mut z: Vec<Complex<f64>> = (0..n)
+            .map(|i| {
+                if i < good.len() {
+                    good.z_ohm()[i]
+                } else {
+                    Complex::new(1.0, -1.0)
+                }
+            })
+            .collect();
+        for _ in 0..rng.gen_range(0..5) {
+            if n == 0 {
+                break;
+            }
+            let i = rng.gen_range(0..n);
+            let scale = 10f64.powi(rng.gen_range(-300..300));
+            match trial % 4 {
+                0 => {
+                    z[i] = Complex::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)) * scale
+                }
+                1 => f[i] = rng.gen_range(-1e5..1e5),
+                2 => z[i] *= scale,
+                _ => z[i] = Complex::new(f64::MAX, f64::MIN_POSITIVE),
+            }
+        }
+        let _ = est.estimate(&f, &z);
+    }
 }
