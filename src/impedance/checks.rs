@@ -15,11 +15,9 @@ pub(crate) fn first_bad_point(freq_hz: &[f64], z_ohm: &[Complex<f64>]) -> Invali
     for i in 0..freq_hz.len() {
         let (f, z) = (freq_hz[i], z_ohm[i]);
         let n2 = z.norm_sqr();
-        if !(f.is_finite() && z.re.is_finite() && z.im.is_finite())
-            || n2 == 0.0
-            || !n2.is_finite()
-            || !(1.0 / n2).is_finite()
-        {
+        let usable =
+            f.is_finite() && z.re.is_finite() && z.im.is_finite() && n2 > 0.0 && n2.is_finite();
+        if !usable || !(1.0 / n2).is_finite() {
             return InvalidReason::NonFinite { index: i };
         }
         if f <= 0.0 || (i > 0 && f <= freq_hz[i - 1]) {
