@@ -463,6 +463,33 @@ mod tests {
     }
 
     #[test]
+    fn degenerate_data_fail_with_a_reason() {
+        let f: Vec<f64> = (0..40).map(|i| 0.9 + 0.005 * f64::from(i)).collect();
+        let win = RfpWindow {
+            lo: 0,
+            hi: 40,
+            stride: 1,
+            center_hz: 1.0,
+            divide_by_iw: false,
+        };
+        // All-zero data: nothing to scale, no fit.
+        let zero = vec![Complex::new(0.0, 0.0); 40];
+        assert_eq!(fit_rfp(&f, &zero, win, 8, 0), Err(InvalidReason::FitFailed));
+        // Constant data: the denominator is unidentifiable (singular normal equations) or the
+        // fit is non-physical; either way no damping comes out.
+        let flat = vec![Complex::new(1.0, 0.5); 40];
+        let r = fit_rfp(&f, &flat, win, 8, 0);
+        eprintln!("flat: {r:?}");
+        assert!(r.is_err());
+        // Too few points in the window.
+        let short = RfpWindow { hi: 5, ..win };
+        assert!(matches!(
+            fit_rfp(&f, &flat, short, 8, 0),
+            Err(InvalidReason::TooFewPoints { n: 5, .. })
+        ));
+    }
+
+    #[test]
     fn noiseless_sdof_is_exact() {
         for &zeta in &[0.002, 0.01, 0.05, 0.1] {
             let f: Vec<f64> = (0..201)
