@@ -4,7 +4,6 @@
 //! metadata lines, the header `freq_hz,z_re_ohm,z_im_ohm`, one point per line. This file owns
 //! the reading and writing; the science is in `impedance`, `bolts` and `sim::bolts`.
 
-use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -12,19 +11,18 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use crate::bolts::{BoltClassifier, Calibration, CalibrationSample, ClassifierConfig, FitOptions};
-use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Method, SweepBuffer};
+use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Method};
 use crate::sim::bolts::campaign::CalibrationCampaign;
 use crate::sim::bolts::{SweepSettings, WasherConfig};
 
+mod csv;
 mod eval;
 mod plots;
 
+pub use csv::{
+    SWEEP_CSV_HEADER, SWEEP_CSV_MAGIC, SweepFile, parse_sweep_csv, read_sweep_csv, write_sweep_csv,
+};
 pub use eval::EvalBoltsArgs;
-
-/// The first line of every sweep CSV.
-pub const SWEEP_CSV_MAGIC: &str = "# hubwatch sweep v1";
-/// The column header of every sweep CSV.
-pub const SWEEP_CSV_HEADER: &str = "freq_hz,z_re_ohm,z_im_ohm";
 
 /// Estimator choice on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -161,102 +159,6 @@ impl SimulateBoltsArgs {
         )?;
         Ok(())
     }
-}
-
-/// Appends one sweep CSV (metadata, header, points) to `text`.
-pub fn write_sweep_csv(text: &mut String, meta: &[(&str, String)], sweep: &SweepBuffer) {
-    text.push_str(SWEEP_CSV_MAGIC);
-    text.push('\n');
-    for (k, v) in meta {
-        let _ = writeln!(text, "# {k} = {v}");
-    }
-    text.push_str(SWEEP_CSV_HEADER);
-    text.push('\n');
-    for (f, z) in sweep.freq_hz().iter().zip(sweep.z_ohm()) {
-        // `{}` prints the shortest representation that reads back to the same f64.
-        let _ = writeln!(text, "{f},{},{}", z.re, z.im);
-    }
-}
-
-/// A parsed sweep file.
-#[derive(Debug, Clone)]
-pub struct SweepFile {
-    /// `# key = value` metadata in file order.
-    pub meta: Vec<(String, String)>,
-    /// The points.
-    pub sweep: SweepBuffer,
-}
-
-impl SweepFile {
-    /// A metadata value.
-    #[must_use]
-    pub fn meta(&self, key: &str) -> Option<&str> {
-        self.meta
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.as_str())
-    }
-}
-
-/// Parses sweep CSV text; `name` is used in error messages.
-///
-/// # Errors
-/// A message naming the file and line: a missing header, a wrong field count, a number that
-/// does not parse, or more than [`MAX_SWEEP_POINTS`] points.
-pub fn parse_sweep_csv(name: &str, text: &str) -> anyhow::Result<SweepFile> {
-    let mut meta = Vec::new();
-    let mut sweep = SweepBuffer::with_capacity(MAX_SWEEP_POINTS);
-    let mut header = false;
-    for (i, line) in text.lines().enumerate() {
-        let ln = i + 1;
-        let line = line.trim();
-        if line.is_empty() {
-            continue;
-        }
-        if let Some(c) = line.strip_prefix('#') {
-            if let Some((k, v)) = c.split_once('=') {
-                meta.push((k.trim().to_string(), v.trim().to_string()));
-            }
-            continue;
-        }
-        if !header {
-            if line != SWEEP_CSV_HEADER {
-                bail!("{name} line {ln}: expected header `{SWEEP_CSV_HEADER}`, found `{line}`");
-            }
-            header = true;
-            continue;
-        }
-        let mut it = line.split(',');
-        let mut next = |what: &str| -> anyhow::Result<f64> {
-            let s = it
-                .next()
-                .with_context(|| format!("{name} line {ln}: missing {what}"))?;
-            s.trim()
-                .parse::<f64>()
-                .with_context(|| format!("{name} line {ln}: bad {what} `{}`", s.trim()))
-        };
-        let (f, re, im) = (next("freq_hz")?, next("z_re_ohm")?, next("z_im_ohm")?);
-        if it.next().is_some() {
-            bail!("{name} line {ln}: more than 3 fields");
-        }
-        sweep
-            .push(f, re, im)
-            .map_err(|e| anyhow::anyhow!("{name} line {ln}: {e}"))?;
-    }
-    if !header {
-        bail!("{name}: no `{SWEEP_CSV_HEADER}` header");
-    }
-    Ok(SweepFile { meta, sweep })
-}
-
-/// Reads and parses one sweep file.
-///
-/// # Errors
-/// When the file cannot be read or does not parse (see [`parse_sweep_csv`]).
-pub fn read_sweep_csv(path: &Path) -> anyhow::Result<SweepFile> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    parse_sweep_csv(&path.display().to_string(), &text)
 }
 
 fn csv_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
@@ -489,6 +391,7 @@ impl ClassifyArgs {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::impedance::SweepBuffer;
 
     #[test]
     fn csv_round_trip_and_errors() {
@@ -511,5 +414,69 @@ mod tests {
             parse_sweep_csv("z.csv", "freq_hz,z_re_ohm,z_im_ohm\n1,2\n").unwrap_err()
         );
         assert!(e.contains("z.csv line 2: missing z_im_ohm"), "{e}");
+    }
+
+    #[test]
+    fn simulate_calibrate_classify_end_to_end() {
+        let dir = std::env::temp_dir().join(format!("hubwatch-bolts-cli-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let sim = SimulateBoltsArgs {
+            torques: vec![0.0, 1.0, 5.0, 10.0, 15.0, 20.0],
+            washers: 7,
+            repeats: 1,
+            seed: 3,
+            points: 801,
+            f_start_hz: 40e3,
+            f_stop_hz: 60e3,
+            noise_rel: 0.002,
+            scatter: 0.04,
+            out: dir.join("sweeps"),
+        };
+        let mut out = Vec::new();
+        sim.run(&mut out).unwrap();
+        assert!(String::from_utf8_lossy(&out).starts_with("wrote 42 sweeps"));
+        let cal_path = dir.join("cal.toml");
+        let cal = CalibrateArgs {
+            input: dir.join("sweeps"),
+            out: cal_path.clone(),
+            method: MethodArg::Rfp,
+            loose_max_ftlb: 1.0,
+            band_sigmas: 2.5,
+            widen: false,
+        };
+        cal.run(&mut out).unwrap();
+        let c = load_calibration(Some(&cal_path)).unwrap();
+        // Seven washers at 4 % scatter: the slope within 10 % of the simulator's
+        // ≈ 0.0843 %/ft-lb for ζ_e (0.963 × 0.0875 %), ample for 28 points.
+        assert!(
+            (c.damping_per_ftlb / 0.000_843 - 1.0).abs() < 0.10,
+            "{}",
+            c.damping_per_ftlb
+        );
+        let mut out = Vec::new();
+        let cls = ClassifyArgs {
+            calibration: Some(cal_path),
+            method: MethodArg::Rfp,
+            red_below_ftlb: 6.0,
+            green_above_ftlb: 14.0,
+            sweeps: vec![
+                dir.join("sweeps/w00_t0_r0.csv"),
+                dir.join("sweeps/w03_t20_r0.csv"),
+            ],
+        };
+        cls.run(&mut out).unwrap();
+        let text = String::from_utf8_lossy(&out);
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(lines[1].contains(" red "), "{text}");
+        assert!(lines[2].contains(" green "), "{text}");
+        // A bad file is named with its line.
+        std::fs::write(dir.join("bad.csv"), "freq_hz,z_re_ohm,z_im_ohm\n1,2,x\n").unwrap();
+        let bad = ClassifyArgs {
+            sweeps: vec![dir.join("bad.csv")],
+            ..cls
+        };
+        let e = format!("{:#}", bad.run(&mut Vec::new()).unwrap_err());
+        assert!(e.contains("bad.csv line 2: bad z_im_ohm"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -21,6 +21,7 @@
 use nalgebra::Complex;
 use serde::{Deserialize, Serialize};
 
+use super::checks::{first_bad_point, half_power_std, second_peak};
 use super::halfpower::{half_power_points, zeta_mobility_exact};
 use super::rfp::{RfpWindow, fit_rfp};
 use super::{InvalidReason, MAX_SWEEP_POINTS, MIN_SWEEP_POINTS};
@@ -56,11 +57,69 @@ pub struct EstimatorConfig {
     pub max_fit_points: usize,
     /// Sanathanan–Koerner passes after the Levy start, 1–50.
     pub max_passes: u32,
+    /// Gauss–Newton passes on the output error after SK, 0–10 (0 = off).
+    pub gauss_newton_passes: u32,
     /// A second local maximum within ±3 bandwidths and at least this fraction of the main
     /// peak marks the sweep as several peaks.
     pub second_peak_rel: f64,
     /// Points at each end averaged for the conductance baseline and C0, ≥ 2.
     pub edge_points: usize,
+}
+
+/// An [`EstimatorConfig`] field outside its documented range.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("estimator.{key} = {value} outside {min}-{max}")]
+pub struct EstimatorConfigError {
+    /// Field name.
+    pub key: &'static str,
+    /// Configured value.
+    pub value: f64,
+    /// Lowest allowed.
+    pub min: f64,
+    /// Highest allowed.
+    pub max: f64,
+}
+
+impl EstimatorConfig {
+    /// Checks every field against its documented range.
+    ///
+    /// # Errors
+    /// The first field out of range, by name.
+    pub fn validate(&self) -> Result<(), EstimatorConfigError> {
+        let checks: [(&'static str, f64, f64, f64); 10] = [
+            (
+                "max_points",
+                self.max_points as f64,
+                MIN_SWEEP_POINTS as f64,
+                65536.0,
+            ),
+            ("min_ppb", self.min_ppb, 1.0, 100.0),
+            ("min_snr", self.min_snr, 1.0, 1e6),
+            ("max_damping_ratio", self.max_damping_ratio, 1e-4, 0.5),
+            ("fit_half_width_bw", self.fit_half_width_bw, 1.0, 10.0),
+            ("max_fit_points", self.max_fit_points as f64, 16.0, 1601.0),
+            ("max_passes", f64::from(self.max_passes), 1.0, 50.0),
+            (
+                "gauss_newton_passes",
+                f64::from(self.gauss_newton_passes),
+                0.0,
+                10.0,
+            ),
+            ("second_peak_rel", self.second_peak_rel, 0.01, 1.0),
+            ("edge_points", self.edge_points as f64, 2.0, 64.0),
+        ];
+        for (key, value, min, max) in checks {
+            if !(value >= min && value <= max) {
+                return Err(EstimatorConfigError {
+                    key,
+                    value,
+                    min,
+                    max,
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for EstimatorConfig {
@@ -72,8 +131,9 @@ impl Default for EstimatorConfig {
             min_snr: 20.0,
             max_damping_ratio: 0.10,
             fit_half_width_bw: 3.0,
-            max_fit_points: 160,
+            max_fit_points: 100,
             max_passes: 8,
+            gauss_newton_passes: 0,
             second_peak_rel: 0.2,
             edge_points: 8,
         }
@@ -179,19 +239,23 @@ impl DampingEstimator {
                 min: MIN_SWEEP_POINTS,
             });
         }
+        // Fast pass: one branch-free scan; the slow scan only runs to name the bad point.
+        let mut ok = freq_hz[0].is_finite() && freq_hz[0] > 0.0;
+        for i in 1..n {
+            ok &= freq_hz[i] > freq_hz[i - 1];
+        }
+        ok &= freq_hz[n - 1].is_finite();
         for i in 0..n {
-            let (f, z) = (freq_hz[i], z_ohm[i]);
-            if !(f.is_finite() && z.re.is_finite() && z.im.is_finite()) || z.norm_sqr() == 0.0 {
-                return Err(InvalidReason::NonFinite { index: i });
-            }
-            if f <= 0.0 || (i > 0 && f <= freq_hz[i - 1]) {
-                return Err(InvalidReason::NonMonotonicFrequency { index: i });
-            }
-            let y = z.inv();
-            if !(y.re.is_finite() && y.im.is_finite()) {
-                return Err(InvalidReason::NonFinite { index: i });
-            }
-            self.y[i] = y;
+            let z = z_ohm[i];
+            let n2 = z.norm_sqr();
+            // 1/|Z|² finite and non-zero ⇔ Z finite and non-zero (and no overflow).
+            let inv = 1.0 / n2;
+            ok &= inv.is_finite() && inv > 0.0 && n2.is_finite();
+            self.y[i] = Complex::new(z.re * inv, -z.im * inv);
+            self.scratch[i] = inv;
+        }
+        if !ok {
+            return Err(first_bad_point(freq_hz, z_ohm));
         }
         let y = &self.y[..n];
         let m = self.cfg.edge_points.clamp(2, n / 4);
@@ -212,16 +276,21 @@ impl DampingEstimator {
         let c0_f = c0 / (2.0 * mf);
         let slope = (g_hi - g_lo) / (f_hi - f_lo);
         let r = &mut self.r[..n];
-        let mut k = 0;
-        let mut ymax = 0.0f64;
+        let c = g_lo - slope * f_lo;
         for i in 0..n {
-            r[i] = y[i].re - (g_lo + slope * (freq_hz[i] - f_lo));
-            if r[i] > r[k] {
-                k = i;
-            }
-            ymax = ymax.max(y[i].norm_sqr());
+            r[i] = y[i].re - (c + slope * freq_hz[i]);
         }
-        let pk = r[k];
+        // Separate, branch-light scans (all values are finite here, so plain comparisons).
+        let (mut k, mut pk) = (0, r[0]);
+        for (i, &v) in r.iter().enumerate() {
+            if v > pk {
+                (k, pk) = (i, v);
+            }
+        }
+        let mut ymax = 0.0f64;
+        for &v in &self.scratch[..n] {
+            ymax = if v > ymax { v } else { ymax };
+        }
         if pk <= 0.0 {
             return Err(InvalidReason::NoPeak);
         }
@@ -231,19 +300,25 @@ impl DampingEstimator {
         // Clipping: an analyser at full scale returns the same |Y| for several points. 1e-9
         // relative is far above round-off of a clamped value (1e-16) and far below the
         // change between neighbouring samples of a resolved peak (≥ 1e-4 at 100 ppb).
-        let n_flat = y
-            .iter()
-            .filter(|v| v.norm_sqr() >= ymax * (1.0 - 2e-9))
-            .count();
+        let lim = ymax * (1.0 - 2e-9);
+        let n_flat = self.scratch[..n].iter().filter(|&&v| v >= lim).count();
         if n_flat >= 3 {
             return Err(InvalidReason::ClippedPeak { n_flat });
         }
 
         // Robust noise std of the conductance from second differences.
-        let s = &mut self.scratch[..n - 2];
-        for i in 1..n - 1 {
-            s[i - 1] = (y[i - 1].re - 2.0 * y[i].re + y[i + 1].re).abs();
+        // At most 256 evenly spread differences: the median of 256 draws has a relative
+        // standard error ≈ 1.25/√256 ≈ 8 %, ample for a 20× SNR gate, and keeps the
+        // selection off the per-sweep cost.
+        let step = (n - 2).div_ceil(256).max(1);
+        let mut m_s = 0;
+        let mut i = 1;
+        while i < n - 1 {
+            self.scratch[m_s] = (y[i - 1].re - 2.0 * y[i].re + y[i + 1].re).abs();
+            m_s += 1;
+            i += step;
         }
+        let s = &mut self.scratch[..m_s];
         let mid = s.len() / 2;
         let (_, med, _) = s.select_nth_unstable_by(mid, f64::total_cmp);
         let noise_std = MAD_TO_STD * *med / 6f64.sqrt();
@@ -270,7 +345,23 @@ impl DampingEstimator {
                 min: self.cfg.min_snr,
             });
         }
-        if let Some(freq_hz) = second_peak(freq_hz, r, &hp, self.cfg.second_peak_rel, noise_std) {
+        // 5-point moving average of r for the neighbouring-peak check (truncated at the
+        // ends), only where the check looks: ±3 bandwidths, plus 2 points for its
+        // local-maximum test.
+        let sm = &mut self.scratch[..n];
+        let lo3 = freq_hz
+            .partition_point(|&f| f < hp.peak_freq_hz - 3.0 * bw)
+            .saturating_sub(3);
+        let hi3 = (freq_hz.partition_point(|&f| f <= hp.peak_freq_hz + 3.0 * bw) + 3).min(n);
+        for j in lo3..hi3 {
+            sm[j] = if j >= 2 && j + 2 < n {
+                0.2 * (r[j - 2] + r[j - 1] + r[j] + r[j + 1] + r[j + 2])
+            } else {
+                let (a, b) = (j.saturating_sub(2), (j + 2).min(n - 1));
+                r[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+            };
+        }
+        if let Some(freq_hz) = second_peak(freq_hz, sm, &hp, self.cfg.second_peak_rel, noise_std) {
             return Err(InvalidReason::MultiplePeaks { freq_hz });
         }
 
@@ -298,7 +389,13 @@ impl DampingEstimator {
                 center_hz: hp.peak_freq_hz,
                 divide_by_iw: true,
             };
-            let fit = fit_rfp(freq_hz, y, win, self.cfg.max_passes)?;
+            let fit = fit_rfp(
+                freq_hz,
+                y,
+                win,
+                self.cfg.max_passes,
+                self.cfg.gauss_newton_passes,
+            )?;
             if !(fit.damping_ratio > 0.0 && fit.damping_ratio <= self.cfg.max_damping_ratio) {
                 return Err(InvalidReason::NonPhysicalFit {
                     damping_ratio: fit.damping_ratio,
@@ -328,142 +425,5 @@ impl DampingEstimator {
             return Err(InvalidReason::MissingCrossing { upper: true });
         }
         Ok(est)
-    }
-}
-
-/// A second local maximum within ±3 bandwidths of the peak, outside the half-power band, at
-/// least `rel` of the peak. The curve is smoothed over 5 points first and the maximum must
-/// rise above the lowest point between it and the main peak by more than
-/// `max(8 % of the peak, 6σ/√5)`: 8 % is half the rise a 20 %-high coupled peak makes on the
-/// flank 2.5 bandwidths out, and 6σ/√5 keeps smoothed noise (σ/√5) from ever qualifying.
-fn second_peak(
-    freq_hz: &[f64],
-    r: &[f64],
-    hp: &super::halfpower::HalfPower,
-    rel: f64,
-    sigma: f64,
-) -> Option<f64> {
-    let n = r.len();
-    let pk = hp.peak_power;
-    let bw = hp.f2_hz - hp.f1_hz;
-    let dip = (0.08 * pk).max(6.0 * sigma / 5f64.sqrt());
-    let sm = |j: usize| {
-        let a = j.saturating_sub(2);
-        let b = (j + 2).min(n - 1);
-        (a..=b).map(|i| r[i]).sum::<f64>() / (b - a + 1) as f64
-    };
-    let is_local_max = |j: usize, v: f64| {
-        let a = j.saturating_sub(2);
-        let b = (j + 2).min(n - 1);
-        (a..=b).all(|i| sm(i) <= v)
-    };
-    let mut run_min = f64::INFINITY;
-    for j in hp.i2..n {
-        if freq_hz[j] > hp.peak_freq_hz + 3.0 * bw {
-            break;
-        }
-        let v = sm(j);
-        run_min = run_min.min(v);
-        if v >= rel * pk && v - run_min > dip && is_local_max(j, v) {
-            return Some(freq_hz[j]);
-        }
-    }
-    run_min = f64::INFINITY;
-    for j in (0..=hp.i1).rev() {
-        if freq_hz[j] < hp.peak_freq_hz - 3.0 * bw {
-            break;
-        }
-        let v = sm(j);
-        run_min = run_min.min(v);
-        if v >= rel * pk && v - run_min > dip && is_local_max(j, v) {
-            return Some(freq_hz[j]);
-        }
-    }
-    None
-}
-
-/// Propagates the noise std through the crossing interpolation: `δf = σ/|dr/df|` at each
-/// crossing, `δζ = √(δf1² + δf2²)/(2√(f1 f2))`.
-fn half_power_std(freq_hz: &[f64], r: &[f64], hp: &super::halfpower::HalfPower, sigma: f64) -> f64 {
-    let s1 = (r[hp.i1 + 1] - r[hp.i1]) / (freq_hz[hp.i1 + 1] - freq_hz[hp.i1]);
-    let s2 = (r[hp.i2] - r[hp.i2 - 1]) / (freq_hz[hp.i2] - freq_hz[hp.i2 - 1]);
-    let d1 = sigma / s1.abs().max(f64::MIN_POSITIVE);
-    let d2 = sigma / s2.abs().max(f64::MIN_POSITIVE);
-    (d1 * d1 + d2 * d2).sqrt() / (2.0 * (hp.f1_hz * hp.f2_hz).sqrt())
-}
-
-/// The two wrong estimators SCIENCE §7 warns about, kept to show their bias (evaluation and
-/// tests only; they allocate).
-pub mod wrong {
-    use nalgebra::Complex;
-
-    use super::super::InvalidReason;
-    use super::super::halfpower::{zeta_classical, zeta_mobility_exact};
-
-    fn crossings(f: &[f64], y: &[f64], level: f64, k: usize) -> Option<(f64, f64)> {
-        let mut i = k;
-        while i > 0 && y[i] > level {
-            i -= 1;
-        }
-        let mut j = k;
-        while j + 1 < y.len() && y[j] > level {
-            j += 1;
-        }
-        if y[i] > level || y[j] > level {
-            return None;
-        }
-        let lerp = |a: usize, b: usize| f[a] + (level - y[a]) / (y[b] - y[a]) * (f[b] - f[a]);
-        Some((lerp(i, i + 1), lerp(j - 1, j)))
-    }
-
-    /// Naive "−3 dB" on raw |Z|: the |Z| minimum (|Y| maximum), points where |Y| falls to
-    /// 1/√2 of it, classical formula. Ignores the capacitive background.
-    ///
-    /// # Errors
-    /// [`InvalidReason::MissingCrossing`] when the background keeps |Y| above the level,
-    /// [`InvalidReason::PeakAtEdge`] when the maximum is at an end.
-    pub fn naive_abs_z(freq_hz: &[f64], z_ohm: &[Complex<f64>]) -> Result<f64, InvalidReason> {
-        let y: Vec<f64> = z_ohm.iter().map(|z| 1.0 / z.norm()).collect();
-        let k = (0..y.len()).fold(0, |b, i| if y[i] > y[b] { i } else { b });
-        if k == 0 || k + 1 >= y.len() {
-            return Err(InvalidReason::PeakAtEdge { index: k });
-        }
-        let (f1, f2) = crossings(freq_hz, &y, y[k] / 2f64.sqrt(), k)
-            .ok_or(InvalidReason::MissingCrossing { upper: true })?;
-        Ok(zeta_classical(f1, f2, freq_hz[k]))
-    }
-
-    /// Baseline-removed conductance at 1/√2 of its peak (the level for |H|, not |H|²),
-    /// mobility formula: reads low by the factor √(√2 − 1) ≈ 0.644.
-    ///
-    /// # Errors
-    /// As [`naive_abs_z`].
-    pub fn conductance_inv_sqrt2(
-        freq_hz: &[f64],
-        z_ohm: &[Complex<f64>],
-        edge_points: usize,
-    ) -> Result<f64, InvalidReason> {
-        let n = freq_hz.len();
-        let g: Vec<f64> = z_ohm.iter().map(|z| z.inv().re).collect();
-        let m = edge_points.clamp(1, n / 4);
-        let mean = |r: std::ops::Range<usize>, v: &[f64]| {
-            r.clone().map(|i| v[i]).sum::<f64>() / r.len() as f64
-        };
-        let (g0, f0, g1, f1) = (
-            mean(0..m, &g),
-            mean(0..m, freq_hz),
-            mean(n - m..n, &g),
-            mean(n - m..n, freq_hz),
-        );
-        let r: Vec<f64> = (0..n)
-            .map(|i| g[i] - (g0 + (g1 - g0) / (f1 - f0) * (freq_hz[i] - f0)))
-            .collect();
-        let k = (0..n).fold(0, |b, i| if r[i] > r[b] { i } else { b });
-        if k == 0 || k + 1 >= n {
-            return Err(InvalidReason::PeakAtEdge { index: k });
-        }
-        let (fa, fb) = crossings(freq_hz, &r, r[k] / 2f64.sqrt(), k)
-            .ok_or(InvalidReason::MissingCrossing { upper: true })?;
-        Ok(zeta_mobility_exact(fa, fb))
     }
 }

@@ -9,11 +9,12 @@ use clap::Args;
 
 use super::describe_calibration;
 use super::plots;
+use crate::bolts::damage::{ccd, mapd_pct, rmsd_pct};
 use crate::bolts::{BoltClass, Calibration, CalibrationSample, ClassifierConfig, FitOptions};
-use crate::impedance::estimate::wrong;
+use crate::impedance::wrong;
 use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Method, SweepBuffer};
 use crate::sim::bolts::campaign::{CalibrationCampaign, HubTorqueCampaign, Score, cx100_campaign};
-use crate::sim::bolts::hub::HubScenarioConfig;
+use crate::sim::bolts::hub::{HubScenario, HubScenarioConfig};
 use crate::sim::bolts::{WasherConfig, WasherSim};
 
 /// `hubwatch eval bolts`
@@ -31,6 +32,12 @@ pub struct EvalBoltsArgs {
     /// Seed of the test washers and noise.
     #[arg(long, default_value_t = 2)]
     pub seed_test: u64,
+    /// Washer-to-washer damping scatter, 1σ fraction (calibration and test populations).
+    #[arg(long, default_value_t = 0.04)]
+    pub scatter: f64,
+    /// Measurement noise, std of Re and Im relative to |Z|.
+    #[arg(long, default_value_t = 0.002)]
+    pub noise_rel: f64,
 }
 
 /// The calibration campaign behind `calibration/default.toml`.
@@ -107,7 +114,14 @@ impl EvalBoltsArgs {
     /// # Errors
     /// Simulator or classifier set-up errors, or when a figure cannot be written.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
-        let washer = WasherConfig::default();
+        if !(0.0..=0.2).contains(&self.scatter) || !(0.0..=0.1).contains(&self.noise_rel) {
+            anyhow::bail!("--scatter must be in 0-0.2 and --noise-rel in 0-0.1");
+        }
+        let washer = WasherConfig {
+            damping_scatter: self.scatter,
+            noise_rel: self.noise_rel,
+            ..WasherConfig::default()
+        };
         let sw = washer.sweep;
         writeln!(
             out,
@@ -141,16 +155,20 @@ impl EvalBoltsArgs {
         )?;
         writeln!(out, "|---|---|---|---|---|---|")?;
         let mut est = DampingEstimator::new(EstimatorConfig::default());
+        let mut est_gn = DampingEstimator::new(EstimatorConfig {
+            gauss_newton_passes: 1,
+            ..EstimatorConfig::default()
+        });
         let mut buf = SweepBuffer::with_capacity(MAX_SWEEP_POINTS);
         for &noise in &[0.0, washer.noise_rel] {
             let cfg = WasherConfig {
                 noise_rel: noise,
                 ..washer
             };
-            let mut acc: [Acc; 4] = Default::default();
+            let mut acc: [Acc; 5] = Default::default();
             for ti in 0..=5 {
                 let t = 5.0 * f64::from(ti);
-                let mut per_t = [(0.0, 0usize); 4];
+                let mut per_t = [(0.0, 0usize); 5];
                 for w in 0..n_w {
                     let ws = WasherSim::draw(cfg, self.seed_test, w);
                     let mut rng = WasherSim::noise_rng(self.seed_test, w + 1000 * ti);
@@ -159,6 +177,9 @@ impl EvalBoltsArgs {
                     let (f, z) = (buf.freq_hz(), buf.z_ohm());
                     let r = [
                         est.estimate_with(f, z, Method::Rfp)
+                            .map(|e| e.damping_ratio),
+                        est_gn
+                            .estimate_with(f, z, Method::Rfp)
                             .map(|e| e.damping_ratio),
                         est.estimate_with(f, z, Method::HalfPower)
                             .map(|e| e.damping_ratio),
@@ -179,7 +200,7 @@ impl EvalBoltsArgs {
                         }
                     }
                 }
-                for k in 0..4 {
+                for k in 0..5 {
                     if per_t[k].1 > 0 {
                         let m = per_t[k].0 / per_t[k].1 as f64;
                         if m.abs() > acc[k].worst_mean.abs() {
@@ -190,6 +211,7 @@ impl EvalBoltsArgs {
             }
             let names = [
                 "RFP on Y (primary)",
+                "RFP on Y + 1 Gauss–Newton pass (`gauss_newton_passes = 1`)",
                 "half-power, Re(Y) half-max above baseline, exact mobility formula",
                 "Re(Y) at 1/√2 (wrong level)",
                 "naive −3 dB on raw \\|Z\\|",
@@ -213,7 +235,10 @@ impl EvalBoltsArgs {
         }
 
         // 2. Calibration.
-        let camp = default_calibration_campaign(self.seed_cal);
+        let camp = CalibrationCampaign {
+            washer,
+            ..default_calibration_campaign(self.seed_cal)
+        };
         let mut samples: Vec<CalibrationSample> = Vec::new();
         let mut n_invalid = 0;
         camp.run(|s| match est.estimate(s.sweep.freq_hz(), s.sweep.z_ohm()) {
@@ -246,7 +271,7 @@ impl EvalBoltsArgs {
         }
 
         // 3. Hub torque campaign.
-        let n_hubs = if self.quick { 60 } else { 400 };
+        let n_hubs = if self.quick { 60 } else { 1000 };
         let hc = HubTorqueCampaign {
             washer,
             seed: self.seed_test,
@@ -268,6 +293,51 @@ impl EvalBoltsArgs {
             100.0 * washer.damping_scatter
         )?;
         score_table(out, &s)?;
+
+        // 3b. Scatter sets the ceiling: recalibrate and retest at other scatter levels.
+        let n_hubs_s = if self.quick { 30 } else { 300 };
+        writeln!(
+            out,
+            "\n## Accuracy against washer scatter (calibration seed {} recalibrated at each level, test seed {}, \
+             {n_hubs_s} hubs x 6)\n",
+            self.seed_cal, self.seed_test
+        )?;
+        writeln!(
+            out,
+            "| damping scatter (1σ) | s/b | nominal accuracy | torque RMSE | coverage | status accuracy | red<->green (status) | under-calls |"
+        )?;
+        writeln!(out, "|---|---|---|---|---|---|---|---|")?;
+        for &sc in &[0.02, 0.03, 0.04, 0.05] {
+            let w = WasherConfig {
+                damping_scatter: sc,
+                ..washer
+            };
+            let camp = CalibrationCampaign {
+                washer: w,
+                ..default_calibration_campaign(self.seed_cal)
+            };
+            let (smp, _) = camp.samples(&mut est)?;
+            let c =
+                Calibration::fit(&smp, FitOptions::default()).context("fitting the calibration")?;
+            let hc = HubTorqueCampaign {
+                washer: w,
+                n_hubs: n_hubs_s,
+                ..hc
+            };
+            let s = hc.run(ClassifierConfig::default(), c, |_, _| {})?;
+            writeln!(
+                out,
+                "| {:.0} % | {:.2} ft-lb | {:.2} % | {:.3} ft-lb | {:.2} % | {:.2} % | {} | {} |",
+                100.0 * sc,
+                c.residual_std / c.damping_per_ftlb,
+                100.0 * s.accuracy(),
+                s.rmse_ftlb(),
+                100.0 * s.coverage(),
+                100.0 * s.status_accuracy(),
+                s.red_green_status(),
+                s.under_calls
+            )?;
+        }
 
         // 4. CX-100 scenario.
         let scen = HubScenarioConfig {
@@ -318,6 +388,95 @@ impl EvalBoltsArgs {
             }
             writeln!(out)?;
         }
+        // Park et al. metrics of Re(Y) against each bolt's own baseline sweep (t = 5 s).
+        writeln!(
+            out,
+            "\nPark et al. metrics of Re(Y) against each bolt's baseline sweep at 5 s, one sweep per phase \
+             (30, 95, 155, 215 s): RMSD % / MAPD % / CCD\n"
+        )?;
+        write!(out, "| phase |")?;
+        for id in &scen.bolt_ids {
+            write!(out, " bolt {id} |")?;
+        }
+        writeln!(out)?;
+        writeln!(out, "|---|{}", "---|".repeat(scen.bolt_ids.len()))?;
+        let mut hub = HubScenario::new(scen.clone())?;
+        let re_y = |b: &SweepBuffer| -> Vec<f64> { b.z_ohm().iter().map(|z| z.inv().re).collect() };
+        let mut base = Vec::new();
+        for &id in &scen.bolt_ids {
+            hub.sweep_into(id, 5.0, &mut buf)?;
+            base.push(re_y(&buf));
+        }
+        for (name, t_s) in [
+            ("all tight", 30.0),
+            ("bolt 4 loose", 95.0),
+            ("bolts 4, 9 loose", 155.0),
+            ("retightened", 215.0),
+        ] {
+            write!(out, "| {name} |")?;
+            for (i, &id) in scen.bolt_ids.iter().enumerate() {
+                hub.sweep_into(id, t_s, &mut buf)?;
+                let r1 = re_y(&buf);
+                let r0 = &base[i];
+                let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.3}"));
+                write!(
+                    out,
+                    " {} / {} / {} |",
+                    f(rmsd_pct(r0, &r1)),
+                    f(mapd_pct(r0, &r1)),
+                    f(ccd(r0, &r1))
+                )?;
+            }
+            writeln!(out)?;
+        }
+        // Hysteresis: light changes over the scenario with and without it.
+        let flips = |rs: &[crate::sim::bolts::campaign::ScenarioReading]| -> usize {
+            let mut last: Vec<(u32, Option<BoltClass>)> = Vec::new();
+            let mut n = 0;
+            for r in rs {
+                let Some(c) = r.reading.status.class() else {
+                    continue;
+                };
+                match last.iter_mut().find(|(id, _)| *id == r.reading.bolt_id) {
+                    Some((_, prev)) => {
+                        n += usize::from(*prev != Some(c));
+                        *prev = Some(c);
+                    }
+                    None => last.push((r.reading.bolt_id, Some(c))),
+                }
+            }
+            n
+        };
+        let true_changes = {
+            let th = ClassifierConfig::default().thresholds;
+            let mut last: Vec<(u32, BoltClass)> = Vec::new();
+            let mut n = 0;
+            for r in &readings {
+                let c = th.class(r.true_torque_ftlb);
+                match last.iter_mut().find(|(id, _)| *id == r.reading.bolt_id) {
+                    Some((_, prev)) => {
+                        n += usize::from(*prev != c);
+                        *prev = c;
+                    }
+                    None => last.push((r.reading.bolt_id, c)),
+                }
+            }
+            n
+        };
+        let hyst = ClassifierConfig {
+            hysteresis_sweeps: 2,
+            ..ClassifierConfig::default()
+        };
+        let (s_h, readings_h) = cx100_campaign(scen.clone(), hyst, cal)?;
+        writeln!(
+            out,
+            "\nStatus changes over the scenario (the true class changes {true_changes} times): \
+             {} without hysteresis, {} with `hysteresis_sweeps = 2` (red↔green {}, under-calls {}).",
+            flips(&readings),
+            flips(&readings_h),
+            s_h.red_green_status(),
+            s_h.under_calls
+        )?;
         let loose_green = readings
             .iter()
             .filter(|r| {
