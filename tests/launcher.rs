@@ -88,7 +88,7 @@ fn proc<'a>(summary: &'a Value, name: &str) -> &'a Value {
         .unwrap_or_else(|| panic!("no process {name} in {summary}"))
 }
 
-fn bolt<'a>(summary: &'a Value, id: u64) -> &'a Value {
+fn bolt(summary: &Value, id: u64) -> &Value {
     summary["bolts"]
         .as_array()
         .and_then(|a| a.iter().find(|b| b["bolt_id"] == id))
@@ -322,7 +322,7 @@ fn a_stalled_classifier_never_blocks_the_publisher_and_counts_its_drops_exactly(
     let statuses = hubwatch::transport::Subscriber::<hubwatch::contract::BoltStatus>::attach;
     let mut sub = None;
     let mut seen: std::collections::BTreeMap<u32, Vec<u64>> = Default::default();
-    let mut pump =
+    let pump =
         |sub: &mut Option<hubwatch::transport::Subscriber<hubwatch::contract::BoltStatus>>,
          seen: &mut std::collections::BTreeMap<u32, Vec<u64>>| {
             if sub.is_none() {

@@ -114,8 +114,10 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let result = loop {
         let deadline = t0 + (k as f64 * period_ns) as u64;
         pace(env.wait, deadline);
-        let t_acq_ns = now_ns();
+        // The sample exists once computed: stamp it then, so its latency downstream is
+        // transport and filtering only.
         let s = sim.next_sample();
+        let t_acq_ns = now_ns();
         if let Err(e) = accel.send(AccelSample {
             seq: k,
             t_acq_ns,

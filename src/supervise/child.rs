@@ -126,20 +126,26 @@ impl Supervised {
             .env(env::WAIT, self.cfg.wait.as_str())
             .env(env::RESTARTS, self.restarts.to_string())
             .stdin(Stdio::null());
-        if let Some(cpu) = self.cfg.cpu {
-            // SAFETY: between fork and exec only async-signal-safe calls are allowed;
-            // sched_setaffinity on a stack-local cpu_set_t is one (a plain syscall).
-            unsafe {
-                cmd.pre_exec(move || {
+        let cpu = self.cfg.cpu;
+        // SAFETY: between fork and exec only async-signal-safe calls are allowed; prctl and
+        // sched_setaffinity on a stack-local cpu_set_t are plain syscalls.
+        unsafe {
+            cmd.pre_exec(move || {
+                // If the launcher dies (even by SIGKILL), its children get SIGTERM and stop
+                // cleanly instead of running on as orphans.
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                if let Some(cpu) = cpu {
                     let mut set: libc::cpu_set_t = std::mem::zeroed();
                     libc::CPU_SET(cpu, &mut set);
                     if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0
                     {
                         return Err(std::io::Error::last_os_error());
                     }
-                    Ok(())
-                });
-            }
+                }
+                Ok(())
+            });
         }
         let child = cmd.spawn().map_err(|e| {
             anyhow::anyhow!(
