@@ -322,13 +322,26 @@ impl EstimateArgs {
             w,
             "t_s,deflection_m,velocity_mps,sigma_m,innovation_mps2,flags"
         )?;
+        // ryu writes the shortest text that parses back to the same f64, several times faster
+        // than `{:e}`; one reused line buffer keeps the loop allocation-free.
+        let mut fmt = ryu::Buffer::new();
+        let mut line = String::with_capacity(160);
         for (i, (e, flags)) in est.iter().enumerate() {
             let t = times.as_ref().map_or(i as f64 / self.rate_hz, |t| t[i]);
-            writeln!(
-                w,
-                "{t},{:e},{:e},{:e},{:e},{flags}",
-                e.deflection_m, e.velocity_mps, e.sigma_m, e.innovation_mps2
-            )?;
+            line.clear();
+            for v in [
+                t,
+                e.deflection_m,
+                e.velocity_mps,
+                e.sigma_m,
+                e.innovation_mps2,
+            ] {
+                line.push_str(fmt.format(v));
+                line.push(',');
+            }
+            line.push(if *flags == 0 { '0' } else { '1' });
+            line.push('\n');
+            w.write_all(line.as_bytes())?;
         }
         w.flush()
             .with_context(|| format!("writing {}", self.out.display()))?;
