@@ -156,7 +156,29 @@ impl CleanArgs {
     }
 }
 
-/// Attaches a tool subscriber to `name`, retrying while the service does not exist yet.
+/// Retries `attach` while the service does not exist yet (up to `wait_for`), as a tool that
+/// may start before the set does.
+fn retry_attach<S>(
+    node: &transport::IoxNode,
+    name: &str,
+    wait_for: Duration,
+    attach: impl Fn() -> Result<S, TransportError>,
+) -> anyhow::Result<S> {
+    let t0 = std::time::Instant::now();
+    loop {
+        match attach() {
+            Ok(s) => return Ok(s),
+            Err(TransportError::NotFound { .. }) if t0.elapsed() < wait_for => {
+                if transport::signal::sleep(node, Duration::from_millis(20)) {
+                    anyhow::bail!("interrupted while waiting for {name}");
+                }
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
+}
+
+/// Attaches a tool subscriber to the fixed-size service `name` (see [`retry_attach`]).
 fn attach_retry<T>(
     node: &transport::IoxNode,
     name: &str,
@@ -165,40 +187,20 @@ fn attach_retry<T>(
 where
     T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static,
 {
-    let t0 = std::time::Instant::now();
-    loop {
-        match transport::Subscriber::<T>::attach(node, name, true) {
-            Ok(s) => return Ok(s),
-            Err(TransportError::NotFound { .. }) if t0.elapsed() < wait_for => {
-                if transport::stop_requested(node) {
-                    anyhow::bail!("interrupted while waiting for {name}");
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            Err(e) => return Err(e.into()),
-        }
-    }
+    retry_attach(node, name, wait_for, || {
+        transport::Subscriber::<T>::attach(node, name, true)
+    })
 }
 
-/// The same for slice services.
+/// Attaches a tool subscriber to the sweep service `name` (see [`retry_attach`]).
 fn attach_slices_retry(
     node: &transport::IoxNode,
     name: &str,
     wait_for: Duration,
 ) -> anyhow::Result<transport::SliceSubscriber<ImpedancePoint, SweepHeader>> {
-    let t0 = std::time::Instant::now();
-    loop {
-        match transport::SliceSubscriber::attach(node, name, true) {
-            Ok(s) => return Ok(s),
-            Err(TransportError::NotFound { .. }) if t0.elapsed() < wait_for => {
-                if transport::stop_requested(node) {
-                    anyhow::bail!("interrupted while waiting for {name}");
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            Err(e) => return Err(e.into()),
-        }
-    }
+    retry_attach(node, name, wait_for, || {
+        transport::SliceSubscriber::attach(node, name, true)
+    })
 }
 
 /// A tool node named after the tool and this pid.

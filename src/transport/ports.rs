@@ -171,6 +171,30 @@ fn event_ports(
         })
 }
 
+/// A listener on the event service of `name` when the subscriber will block on it.
+fn listener_if(
+    node: &IoxNode,
+    name: &str,
+    blocking: bool,
+) -> Result<Option<Listener<Svc>>, TransportError> {
+    if !blocking {
+        return Ok(None);
+    }
+    event_ports(node, name)?
+        .listener_builder()
+        .create()
+        .map(Some)
+        .map_err(|e| port_err(name, "listener", e))
+}
+
+/// The notifier a publisher wakes blocked subscribers with.
+fn notifier(node: &IoxNode, name: &str) -> Result<Notifier<Svc>, TransportError> {
+    event_ports(node, name)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| port_err(name, "notifier", e))
+}
+
 fn port_err(name: &str, port: &'static str, e: impl Debug) -> TransportError {
     TransportError::Port {
         service: name.to_string(),
@@ -197,10 +221,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
             .publisher_builder()
             .create()
             .map_err(|e| port_err(name, "publisher", e))?;
-        let notifier = event_ports(node, name)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| port_err(name, "notifier", e))?;
+        let notifier = notifier(node, name)?;
         Ok(Publisher {
             port,
             notifier,
@@ -260,16 +281,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
             .buffer_size(qos.subscriber_buffer)
             .create()
             .map_err(|e| port_err(name, "subscriber", e))?;
-        let listener = if blocking {
-            Some(
-                event_ports(node, name)?
-                    .listener_builder()
-                    .create()
-                    .map_err(|e| port_err(name, "listener", e))?,
-            )
-        } else {
-            None
-        };
+        let listener = listener_if(node, name, blocking)?;
         Ok(Subscriber {
             port,
             listener,
@@ -291,16 +303,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
             .buffer_size(buffer)
             .create()
             .map_err(|e| port_err(name, "subscriber", e))?;
-        let listener = if blocking {
-            Some(
-                event_ports(node, name)?
-                    .listener_builder()
-                    .create()
-                    .map_err(|e| port_err(name, "listener", e))?,
-            )
-        } else {
-            None
-        };
+        let listener = listener_if(node, name, blocking)?;
         Ok(Subscriber {
             port,
             listener,
@@ -369,10 +372,7 @@ where
             .initial_max_slice_len(max_len)
             .create()
             .map_err(|e| port_err(name, "publisher", e))?;
-        let notifier = event_ports(node, name)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| port_err(name, "notifier", e))?;
+        let notifier = notifier(node, name)?;
         Ok(SlicePublisher {
             port,
             notifier,
@@ -451,16 +451,7 @@ where
             .buffer_size(qos.subscriber_buffer)
             .create()
             .map_err(|e| port_err(name, "subscriber", e))?;
-        let listener = if blocking {
-            Some(
-                event_ports(node, name)?
-                    .listener_builder()
-                    .create()
-                    .map_err(|e| port_err(name, "listener", e))?,
-            )
-        } else {
-            None
-        };
+        let listener = listener_if(node, name, blocking)?;
         Ok(SliceSubscriber {
             port,
             listener,
@@ -480,16 +471,7 @@ where
             .buffer_size(buffer)
             .create()
             .map_err(|e| port_err(name, "subscriber", e))?;
-        let listener = if blocking {
-            Some(
-                event_ports(node, name)?
-                    .listener_builder()
-                    .create()
-                    .map_err(|e| port_err(name, "listener", e))?,
-            )
-        } else {
-            None
-        };
+        let listener = listener_if(node, name, blocking)?;
         Ok(SliceSubscriber {
             port,
             listener,
