@@ -1,8 +1,8 @@
 //! `hubwatch.toml`: the configuration schema, the embedded default and validation.
 //!
 //! The `hubwatch.toml` at the repository root is both the documented example and the embedded
-//! default (`include_str!`). A user file overlays it: every section it leaves out keeps its
-//! default, and each `[process.NAME]` it names replaces that process's default entry whole (so
+//! default (`include_str!`). A user file overlays it: every key it leaves out keeps its embedded
+//! value (tables merge key by key), and each `[process.NAME]` it names replaces that process whole (so
 //! swapping the simulator for a hardware publisher is one `command` line). Unknown keys are errors
 //! that name the key and its line; [`Config::validate`] names the key and the allowed range.
 
@@ -277,6 +277,27 @@ fn on_failure() -> RestartPolicy {
     RestartPolicy::OnFailure
 }
 
+/// Lays `user` over `base`: tables merge key by key, everything else (values, arrays) is
+/// replaced, and each `process.NAME` table is replaced whole, so a swapped-in publisher does not
+/// inherit the simulator's arguments.
+fn overlay(base: &mut toml::Table, user: toml::Table, path: &str) {
+    for (k, v) in user {
+        let key_path = if path.is_empty() {
+            k.clone()
+        } else {
+            format!("{path}.{k}")
+        };
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) if path != "process" => {
+                overlay(b, u, &key_path);
+            }
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
 fn range(key: &str, value: f64, min: f64, max: f64, unit: &'static str) -> Result<(), ConfigError> {
     // `!(a <= v)` also rejects NaN.
     if !(min <= value && value <= max) {
@@ -319,10 +340,20 @@ impl Config {
     /// # Errors
     /// Syntax, type and unknown-key errors with their line; range errors naming the key.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        let mut cfg = Self::parse_only(text, origin)?;
-        for (name, p) in Self::embedded()?.process {
-            cfg.process.entry(name).or_insert(p);
-        }
+        // Parse the user file alone first: its syntax, type and unknown-key errors then carry
+        // the user's own line numbers.
+        Self::parse_only(text, origin)?;
+        let parse_err = |origin: &str, e: toml::de::Error| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        };
+        let mut merged: toml::Table =
+            toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("embedded default", e))?;
+        let user: toml::Table = toml::from_str(text).map_err(|e| parse_err(origin, e))?;
+        overlay(&mut merged, user, "");
+        let cfg: Config = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e| parse_err(origin, e))?;
         cfg.validate().map_err(|e| ConfigError::In {
             origin: origin.to_string(),
             inner: Box::new(e),
@@ -560,6 +591,16 @@ mod tests {
         assert_eq!(c.process["sensor-sim"].command, "python3");
         assert!(c.process["sensor-sim"].provides.is_empty());
         assert_eq!(c.process["estimator"].command, "hubwatch-estimator");
+        // Sections the user file leaves out keep the embedded file's values, not the Rust
+        // defaults (they differ for the live tip filter).
+        let embedded = Config::embedded().expect("embedded");
+        assert_eq!(c.tip, embedded.tip);
+        assert_ne!(embedded.tip, crate::kalman::TipFilterConfig::default());
+        assert_eq!(c.sim, embedded.sim);
+        // A table inside a section merges key by key.
+        let c = Config::from_toml_str("[tip]\nfilter = \"tvkf\"\n", "t").expect("valid");
+        assert_eq!(c.tip.filter, crate::kalman::FilterKind::Tvkf);
+        assert_eq!(c.tip.sigma_v_mps2, embedded.tip.sigma_v_mps2);
     }
 
     #[test]
