@@ -1,0 +1,350 @@
+//! Hardware publishers: the Python example (`examples/python/`) against the real binaries.
+//!
+//! These tests need a Python with `iceoryx2==0.10.0`: `$HUBWATCH_PYTHON`, else `.venv/bin/python`
+//! in the crate root (`python3 -m venv .venv && .venv/bin/pip install iceoryx2==0.10.0`). Without
+//! one they print why and pass, unless `HUBWATCH_REQUIRE_PYTHON=1` (set in CI), where they fail.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{ChildGuard, TestPrefix, wait_until};
+use hubwatch::contract::{ImpedancePoint, Qos, SweepHeader, TipEstimate, service};
+use hubwatch::transport::{SliceSubscriber, Subscriber, create_node, service_exists};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// A Python that imports iceoryx2 0.10.0, or None (with the reason printed).
+fn python() -> Option<PathBuf> {
+    let candidate = std::env::var_os("HUBWATCH_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(ROOT).join(".venv/bin/python"));
+    let ok = Command::new(&candidate)
+        .args([
+            "-c",
+            "import importlib.metadata as m, iceoryx2; assert m.version('iceoryx2') == '0.10.0'",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if ok {
+        return Some(candidate);
+    }
+    let why = format!(
+        "no Python with iceoryx2==0.10.0 at {} (set HUBWATCH_PYTHON or run \
+         `python3 -m venv .venv && .venv/bin/pip install iceoryx2==0.10.0`)",
+        candidate.display()
+    );
+    if std::env::var("HUBWATCH_REQUIRE_PYTHON").is_ok_and(|v| v == "1") {
+        panic!("{why}");
+    }
+    eprintln!("SKIPPED: {why}");
+    None
+}
+
+fn example(name: &str) -> PathBuf {
+    Path::new(ROOT).join("examples/python").join(name)
+}
+
+fn hubwatch(prefix: &str, args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hubwatch"));
+    c.args(args)
+        .env("HUBWATCH_PREFIX", prefix)
+        .env_remove("HUBWATCH_CONFIG");
+    c
+}
+
+fn scratch(p: &TestPrefix) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hubwatch-hw-{}", p.prefix));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A deterministic tip CSV of `n` samples: a decaying 6 Hz swing plus a fixed pseudo-noise.
+fn write_tip_csv(path: &Path, n: usize, rate_hz: f64) {
+    let mut s = String::from("# test input\nt_s,accel_mps2\n");
+    let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+    for k in 0..n {
+        let t = k as f64 / rate_hz;
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let noise = (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        let a = 3.0 * (2.0 * std::f64::consts::PI * 6.0 * t).sin() * (-t).exp() + noise;
+        s.push_str(&format!("{t},{a:e}\n"));
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn python_ctypes_structs_match_the_contract() {
+    let Some(py) = python() else { return };
+    let out = Command::new(&py)
+        .arg(example("layout.py"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ours: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = hubwatch("x", &["contract", "--json"]).output().unwrap();
+    assert!(c.status.success());
+    let contract: serde_json::Value = serde_json::from_slice(&c.stdout).unwrap();
+    let ours = ours.as_array().unwrap();
+    assert_eq!(ours.len(), 3, "AccelSample, SweepHeader, ImpedancePoint");
+    for py_t in ours {
+        let name = py_t["rust_name"].as_str().unwrap();
+        let layout = contract["layouts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["rust_name"] == name)
+            .unwrap_or_else(|| panic!("{name} not in the contract"));
+        let rust_fields: Vec<(String, u64, u64)> = layout["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| {
+                (
+                    f["name"].as_str().unwrap().to_string(),
+                    f["offset"].as_u64().unwrap(),
+                    f["size"].as_u64().unwrap(),
+                )
+            })
+            .collect();
+        let py_fields: Vec<(String, u64, u64)> = py_t["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| {
+                (
+                    f["name"].as_str().unwrap().to_string(),
+                    f["offset"].as_u64().unwrap(),
+                    f["size"].as_u64().unwrap(),
+                )
+            })
+            .collect();
+        assert_eq!(py_fields, rust_fields, "{name}: fields, offsets, sizes");
+        // Type name, size and alignment as the services declare them.
+        let tn = py_t["type_name"].as_str().unwrap();
+        let info = contract["services"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|s| [&s["payload"], &s["user_header"]])
+            .find(|t| t["type_name"] == tn)
+            .unwrap_or_else(|| panic!("type name {tn} not used by any service"));
+        assert_eq!(py_t["size"], info["size"], "{name} size");
+        assert_eq!(py_t["align"], info["align"], "{name} align");
+    }
+}
+
+#[test]
+fn python_publisher_feeds_the_estimator_and_matches_offline_estimate() {
+    let Some(py) = python() else { return };
+    const N: usize = 1500;
+    const RATE: f64 = 1000.0;
+    let p = TestPrefix::new();
+    let dir = scratch(&p);
+    let csv = dir.join("tip.csv");
+    write_tip_csv(&csv, N, RATE);
+    let cfg = dir.join("cfg.toml");
+    // [tip] is spelled out: a file without it gets the serde defaults (sigma_v 0.6), not the
+    // embedded hubwatch.toml's values.
+    std::fs::write(
+        &cfg,
+        "[stream]\naccel_rate_hz = 1000.0\nbuffer_s = 1.0\n\n[tip]\npreset = \"blade-1m-tip\"\n\
+         filter = \"sskf\"\nsigma_u_n = 1.0\nsigma_v_mps2 = 2.0\n",
+    )
+    .unwrap();
+
+    // Our own subscriber on hubwatch/tip, connected before anything is published.
+    let node = create_node(&p.prefix, "test").unwrap();
+    let tip =
+        Subscriber::<TipEstimate>::open(&node, service::TIP, &Qos::tip(RATE, 1.0), false).unwrap();
+    let est = ChildGuard::spawn(
+        "estimator",
+        Command::new(env!("CARGO_BIN_EXE_hubwatch-estimator"))
+            .args(["--config", cfg.to_str().unwrap(), "--prefix", &p.prefix])
+            .args(["--wait", "block"])
+            .env_remove("HUBWATCH_CONFIG")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    assert!(
+        wait_until(Duration::from_secs(20), || service_exists(
+            &node,
+            "hubwatch/accel/0"
+        )),
+        "the estimator never opened hubwatch/accel/0"
+    );
+    let publisher = ChildGuard::spawn(
+        "python",
+        Command::new(&py)
+            .arg(example("publish_csv.py"))
+            .args(["--prefix", &p.prefix, "--accel", csv.to_str().unwrap()])
+            .args(["--rate-hz", "1000", "--buffer-s", "1.0"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let mut got = Vec::with_capacity(N);
+    let t0 = Instant::now();
+    while got.len() < N && t0.elapsed() < Duration::from_secs(60) {
+        match tip.receive().unwrap() {
+            Some(e) => got.push(e),
+            None => std::thread::sleep(Duration::from_millis(2)),
+        }
+    }
+    let (ps, pout, perr) = publisher.finish(Duration::from_secs(30));
+    assert!(ps.is_some_and(|s| s.success()), "python: {pout} {perr}");
+    assert!(pout.contains("published 1500 accel samples"), "{pout}");
+    est.signal(libc::SIGTERM);
+    let (es, _, eerr) = est.finish(Duration::from_secs(10));
+    assert!(es.is_some_and(|s| s.success()), "estimator: {eerr}");
+    assert!(
+        eerr.contains("1500 received, 1500 published, 0 lost, 0 invalid"),
+        "{eerr}"
+    );
+
+    assert_eq!(got.len(), N, "estimates received");
+    for (k, e) in got.iter().enumerate() {
+        assert_eq!(e.source_seq, k as u64, "source_seq of estimate {k}");
+        assert_eq!(e.seq, k as u64, "seq of estimate {k}");
+        assert_eq!(e.flags, 0, "estimate {k} flagged");
+        assert!(e.t_est_ns >= e.t_acq_ns);
+    }
+    assert!(got.windows(2).all(|w| w[1].t_acq_ns > w[0].t_acq_ns));
+
+    // The same data offline, with the filter the live set builds from the same config.
+    let offline = dir.join("offline.csv");
+    let o = hubwatch(
+        &p.prefix,
+        &[
+            "estimate",
+            "--in",
+            csv.to_str().unwrap(),
+            "--out",
+            offline.to_str().unwrap(),
+            "--rate-hz",
+            "1000",
+            "--sigma-v-mps2",
+            "2.0",
+            "--sigma-u-n",
+            "1.0",
+        ],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&offline).unwrap();
+    let defl: Vec<f64> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(defl.len(), N);
+    let peak = defl.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    assert!(peak > 1e-4, "the swing moved the tip: peak {peak} m");
+    for (k, (e, d)) in got.iter().zip(&defl).enumerate() {
+        assert_eq!(
+            e.deflection_m.to_bits(),
+            d.to_bits(),
+            "estimate {k}: live {} vs offline {d}",
+            e.deflection_m
+        );
+    }
+    drop(node);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn python_publisher_sends_a_sweep_intact() {
+    let Some(py) = python() else { return };
+    let p = TestPrefix::new();
+    let dir = scratch(&p);
+    let csv = dir.join("bolt4.csv");
+    let mut s = String::from("# hubwatch sweep v1\n# bolt_id = 4\n# excitation_v = 1.5\n");
+    s.push_str("freq_hz,z_re_ohm,z_im_ohm\n");
+    for i in 0..401 {
+        let f = 40_000.0 + 25.0 * i as f64;
+        s.push_str(&format!(
+            "{f},{},{}\n",
+            20.0 + i as f64 * 0.01,
+            -1000.0 - i as f64
+        ));
+    }
+    std::fs::write(&csv, s).unwrap();
+    let node = create_node(&p.prefix, "test").unwrap();
+    let sub = SliceSubscriber::<ImpedancePoint, SweepHeader>::open(
+        &node,
+        &service::impedance(4),
+        &Qos::impedance(),
+        false,
+    )
+    .unwrap();
+    let publisher = ChildGuard::spawn(
+        "python",
+        Command::new(&py)
+            .arg(example("publish_csv.py"))
+            .args(["--prefix", &p.prefix, "--sweep", csv.to_str().unwrap()])
+            .args(["--linger-s", "2"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    // Read while the publisher lives: its samples go with its data segment.
+    let mut got = None;
+    wait_until(Duration::from_secs(30), || {
+        if let Ok(Some(v)) = sub.receive_with(|h, pts| (*h, pts.to_vec())) {
+            got = Some(v);
+        }
+        got.is_some()
+    });
+    let (ps, pout, perr) = publisher.finish(Duration::from_secs(30));
+    assert!(ps.is_some_and(|s| s.success()), "python: {pout} {perr}");
+    let (h, pts) = got.expect("no sweep arrived");
+    assert_eq!((h.seq, h.bolt_id, h.n_points), (0, 4, 401));
+    assert_eq!(
+        (h.f_start_hz, h.f_stop_hz, h.excitation_v),
+        (40_000.0, 50_000.0, 1.5)
+    );
+    assert_eq!(pts.len(), 401);
+    assert_eq!(pts[400].freq_hz, 50_000.0);
+    assert_eq!(pts[400].z_re_ohm, 20.0 + 400.0 * 0.01);
+    assert_eq!(pts[400].z_im_ohm, -1400.0);
+    drop(sub);
+    drop(node);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn python_publisher_refuses_a_bad_csv_line_and_publishes_nothing() {
+    let Some(py) = python() else { return };
+    let p = TestPrefix::new();
+    let dir = scratch(&p);
+    let csv = dir.join("bad.csv");
+    std::fs::write(&csv, "t_s,accel_mps2\n0,1.0\n0.001,oops\n0.002,2.0\n").unwrap();
+    let out = Command::new(&py)
+        .arg(example("publish_csv.py"))
+        .args(["--prefix", &p.prefix, "--accel", csv.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!("{}:3: field accel_mps2 = \"oops\"", csv.display())),
+        "{err}"
+    );
+    let node = create_node(&p.prefix, "test").unwrap();
+    assert!(
+        !service_exists(&node, "hubwatch/accel/0"),
+        "service was created"
+    );
+    drop(node);
+    let _ = std::fs::remove_dir_all(&dir);
+}
