@@ -348,3 +348,332 @@ fn python_publisher_refuses_a_bad_csv_line_and_publishes_nothing() {
     drop(node);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// ---------------------------------------------------------------------------------------------
+// check-source, record, replay (no Python needed)
+
+const TEST_CFG: &str = "[stream]\naccel_rate_hz = 1000.0\nbuffer_s = 1.0\n\n[tip]\n\
+    preset = \"blade-1m-tip\"\nfilter = \"sskf\"\nsigma_u_n = 1.0\nsigma_v_mps2 = 2.0\n";
+
+fn write_cfg(dir: &Path) -> PathBuf {
+    let cfg = dir.join("cfg.toml");
+    std::fs::write(&cfg, TEST_CFG).unwrap();
+    cfg
+}
+
+/// Offline `hubwatch estimate` deflections of a tip CSV with the filter of [`TEST_CFG`].
+fn offline_deflections(prefix: &str, csv: &Path, dir: &Path) -> Vec<f64> {
+    let offline = dir.join("offline.csv");
+    let o = hubwatch(
+        prefix,
+        &[
+            "estimate",
+            "--in",
+            csv.to_str().unwrap(),
+            "--out",
+            offline.to_str().unwrap(),
+            "--rate-hz",
+            "1000",
+            "--sigma-v-mps2",
+            "2.0",
+            "--sigma-u-n",
+            "1.0",
+        ],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::read_to_string(&offline)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect()
+}
+
+/// Records `csv` replayed by `hubwatch replay --tip-csv` into `out`; returns the recorder's report.
+fn record_csv(prefix: &str, cfg: &Path, csv: &Path, out: &Path) -> String {
+    let rec = ChildGuard::spawn(
+        "record",
+        hubwatch(
+            prefix,
+            &["record", "--out", out.to_str().unwrap(), "hubwatch/accel/0"],
+        )
+        .args(["--config", cfg.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped()),
+    );
+    let node = create_node(prefix, "probe").unwrap();
+    assert!(wait_until(Duration::from_secs(20), || service_exists(
+        &node,
+        "hubwatch/accel/0"
+    )));
+    drop(node);
+    let rp = hubwatch(
+        prefix,
+        &["replay", "--tip-csv", csv.to_str().unwrap(), "--speed", "4"],
+    )
+    .args(["--config", cfg.to_str().unwrap(), "--linger-s", "0.5"])
+    .output()
+    .unwrap();
+    let rp_out = String::from_utf8_lossy(&rp.stdout).to_string();
+    assert!(
+        rp.status.success(),
+        "replay: {rp_out} {}",
+        String::from_utf8_lossy(&rp.stderr)
+    );
+    assert!(
+        rp_out.contains("replayed 1500 of 1500 message(s) (1500 accel, 0 sweeps)"),
+        "{rp_out}"
+    );
+    rec.signal(libc::SIGINT);
+    let (rs, rout, rerr) = rec.finish(Duration::from_secs(20));
+    assert!(rs.is_some_and(|s| s.success()), "record: {rout} {rerr}");
+    rout
+}
+
+#[test]
+fn record_then_replay_is_lossless_and_bit_identical_to_offline_estimate() {
+    const N: usize = 1500;
+    let p = TestPrefix::new();
+    let dir = scratch(&p);
+    let cfg = write_cfg(&dir);
+    let csv = dir.join("tip.csv");
+    write_tip_csv(&csv, N, 1000.0);
+    let mcap = dir.join("run.mcap");
+    let report = record_csv(&p.prefix, &cfg, &csv, &mcap);
+    assert!(
+        report.contains("hubwatch/accel/0: 1500 recorded, 0 lost, 0 publisher restart(s)"),
+        "{report}"
+    );
+    // Compressed: 1500 × 32 bytes of payload plus per-message MCAP overhead, well under raw size.
+    let size = std::fs::metadata(&mcap).unwrap().len();
+    assert!(size > 1000 && size < 1500 * 60, "{size} bytes");
+
+    // Replay the recording through the estimator.
+    let node = create_node(&p.prefix, "test").unwrap();
+    let tip = Subscriber::<TipEstimate>::open(&node, service::TIP, &Qos::tip(1000.0, 1.0), false)
+        .unwrap();
+    let est = ChildGuard::spawn(
+        "estimator",
+        Command::new(env!("CARGO_BIN_EXE_hubwatch-estimator"))
+            .args(["--config", cfg.to_str().unwrap(), "--prefix", &p.prefix])
+            .args(["--wait", "block"])
+            .env_remove("HUBWATCH_CONFIG")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let rp = ChildGuard::spawn(
+        "replay",
+        hubwatch(
+            &p.prefix,
+            &["replay", mcap.to_str().unwrap(), "--speed", "2"],
+        )
+        .args(["--config", cfg.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped()),
+    );
+    let mut got = Vec::with_capacity(N);
+    let t0 = Instant::now();
+    while got.len() < N && t0.elapsed() < Duration::from_secs(60) {
+        match tip.receive().unwrap() {
+            Some(e) => got.push(e),
+            None => std::thread::sleep(Duration::from_millis(2)),
+        }
+    }
+    let (rs, rout, rerr) = rp.finish(Duration::from_secs(30));
+    assert!(rs.is_some_and(|s| s.success()), "replay: {rout} {rerr}");
+    assert!(rout.contains("replayed 1500 of 1500 message(s)"), "{rout}");
+    est.signal(libc::SIGTERM);
+    let (es, _, eerr) = est.finish(Duration::from_secs(10));
+    assert!(es.is_some_and(|s| s.success()), "estimator: {eerr}");
+    assert!(
+        eerr.contains("1500 received, 1500 published, 0 lost, 0 invalid"),
+        "{eerr}"
+    );
+    assert_eq!(got.len(), N);
+    let defl = offline_deflections(&p.prefix, &csv, &dir);
+    assert_eq!(defl.len(), N);
+    for (k, (e, d)) in got.iter().zip(&defl).enumerate() {
+        assert_eq!(e.source_seq, k as u64);
+        assert_eq!(e.deflection_m.to_bits(), d.to_bits(), "estimate {k}");
+    }
+    drop(tip);
+    drop(node);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn replay_refuses_truncated_corrupted_and_unknown_recordings_and_bad_csv() {
+    let p = TestPrefix::new();
+    let dir = scratch(&p);
+    let cfg = write_cfg(&dir);
+    let csv = dir.join("tip.csv");
+    write_tip_csv(&csv, 1500, 1000.0);
+    let good = dir.join("good.mcap");
+    record_csv(&p.prefix, &cfg, &csv, &good);
+    let bytes = std::fs::read(&good).unwrap();
+
+    // A fresh prefix for the bad inputs: nothing may appear on it.
+    let q = TestPrefix::new();
+    let replay = |file: &Path, extra: &[&str]| {
+        let mut c = hubwatch(&q.prefix, &["replay"]);
+        if !extra.contains(&"--tip-csv") {
+            c.arg(file);
+        }
+        let o = c
+            .args(extra)
+            .args([
+                "--config",
+                cfg.to_str().unwrap(),
+                "--wait-subscribers-s",
+                "0",
+            ])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{} was accepted", file.display());
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let truncated = dir.join("truncated.mcap");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let e = replay(&truncated, &[]);
+    assert!(
+        e.contains(&format!(
+            "{}: corrupt or truncated MCAP at message",
+            truncated.display()
+        )),
+        "{e}"
+    );
+
+    let corrupt = dir.join("corrupt.mcap");
+    let mut c = bytes.clone();
+    let mid = c.len() / 3;
+    for b in &mut c[mid..mid + 16] {
+        *b ^= 0x5a;
+    }
+    std::fs::write(&corrupt, &c).unwrap();
+    let e = replay(&corrupt, &[]);
+    assert!(
+        e.contains(&corrupt.display().to_string()) && e.contains("message"),
+        "{e}"
+    );
+
+    // A well-formed MCAP whose channel carries a schema hubwatch does not know.
+    let unknown = dir.join("unknown.mcap");
+    {
+        let f = std::io::BufWriter::new(std::fs::File::create(&unknown).unwrap());
+        let mut w = mcap::Writer::new(f).unwrap();
+        let s = w.add_schema("foo.Bar", "jsonschema", b"{}").unwrap();
+        let ch = w
+            .add_channel(s, "hubwatch/accel/0", "json", &Default::default())
+            .unwrap();
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: 0,
+                log_time: 1,
+                publish_time: 1,
+            },
+            b"{}",
+        )
+        .unwrap();
+        w.finish().unwrap();
+    }
+    let e = replay(&unknown, &[]);
+    assert!(
+        e.contains(&format!(
+            "{}: message 1 on hubwatch/accel/0: unknown schema \"foo.Bar\"",
+            unknown.display()
+        )),
+        "{e}"
+    );
+
+    let bad_csv = dir.join("bad.csv");
+    std::fs::write(&bad_csv, "t_s,accel_mps2\n0,1.0\n0.001,oops\n").unwrap();
+    let e = replay(&bad_csv, &["--tip-csv", bad_csv.to_str().unwrap()]);
+    assert!(
+        e.contains(&format!("{}:3", bad_csv.display())) && e.contains("oops"),
+        "{e}"
+    );
+
+    let node = create_node(&q.prefix, "probe").unwrap();
+    assert!(
+        !service_exists(&node, "hubwatch/accel/0"),
+        "bad input reached shared memory"
+    );
+    drop(node);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn check_source_passes_a_good_publisher_and_fails_a_faulty_one() {
+    let p = TestPrefix::new();
+    let run = |fault: Option<&str>| {
+        let mut args = vec![
+            "pub",
+            "accel",
+            "--count",
+            "4000",
+            "--rate-hz",
+            "1000",
+            "--wait-subscribers",
+            "1",
+        ];
+        if let Some(f) = fault {
+            args.extend(["--fault", f]);
+        }
+        let publisher = ChildGuard::spawn(
+            "pub",
+            hubwatch(&p.prefix, &args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        );
+        let o = hubwatch(
+            &p.prefix,
+            // The jitter limit is wide: `hubwatch pub` paces with sleeps on a shared 2-core VM
+            // (σ ≈ 0.5 ms seen under parallel tests); jitter is reported, not tested, here.
+            &[
+                "check-source",
+                "hubwatch/accel/0",
+                "--seconds",
+                "1.5",
+                "--rate-hz",
+                "1000",
+                "--max-jitter-us",
+                "100000",
+            ],
+        )
+        .output()
+        .unwrap();
+        drop(publisher);
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stdout).to_string(),
+        )
+    };
+    let (ok, out) = run(None);
+    assert!(ok, "{out}");
+    assert!(out.contains("all checks passed"), "{out}");
+    let rate_line = out.lines().find(|l| l.starts_with("rate")).unwrap();
+    let rate: f64 = rate_line
+        .split_whitespace()
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((rate - 1000.0).abs() < 20.0, "{rate_line}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("seq") && l.contains("0 lost")),
+        "{out}"
+    );
+
+    let (ok, out) = run(Some("nan"));
+    assert!(!ok, "{out}");
+    let values = out.lines().find(|l| l.starts_with("values")).unwrap();
+    assert!(
+        values.contains("FAIL") && values.contains("accel_mps2 = NaN"),
+        "{out}"
+    );
+}

@@ -10,6 +10,7 @@ use std::io::Write;
 use clap::{Parser, Subcommand};
 
 pub mod bolts;
+pub mod hardware;
 pub mod ipc;
 pub mod publish;
 pub mod set;
@@ -43,6 +44,12 @@ pub enum Command {
     /// Publish synthetic (or deliberately faulty) messages on a service.
     #[command(subcommand, name = "pub")]
     Pub(publish::PubCommand),
+    /// Check that whatever publishes on a service meets the contract (rate, seq, stamps, values).
+    CheckSource(hardware::CheckSourceArgs),
+    /// Record services to an MCAP file (lossless, or the loss is reported and the exit fails).
+    Record(hardware::RecordArgs),
+    /// Publish an MCAP recording or CSV files on the live services (stands in for sensor-sim).
+    Replay(hardware::ReplayArgs),
     /// Remove the shared memory and dead nodes of a prefix.
     Clean(ipc::CleanArgs),
     /// The discrete beam model and filter gains, or model calibration.
@@ -92,6 +99,9 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Echo(a) => a.run(out),
         Command::Hz(a) => a.run(out),
         Command::Clean(a) => a.run(out),
+        Command::CheckSource(a) => a.run(out),
+        Command::Record(a) => a.run(out),
+        Command::Replay(a) => a.run(out),
         Command::Pub(c) => c.run(out),
         Command::Model(a) => a.run(out),
         Command::Simulate(SimulateCommand::Tip(a)) => a.run(out),

@@ -1,0 +1,12 @@
+//! Hardware-facing subcommands: `check-source` (conformance of an external publisher),
+//! `record` (services to MCAP) and `replay` (MCAP or CSV back onto the services).
+//! The recording format is in [`mcapfmt`]; docs/hardware.md is the user's guide.
+
+pub mod check;
+pub mod mcapfmt;
+pub mod record;
+pub mod replay;
+
+pub use check::CheckSourceArgs;
+pub use record::RecordArgs;
+pub use replay::ReplayArgs;
