@@ -677,3 +677,72 @@ fn check_source_passes_a_good_publisher_and_fails_a_faulty_one() {
         "{out}"
     );
 }
+
+#[test]
+fn python_publisher_replaces_sensor_sim_in_up_with_a_recorder_in_the_set() {
+    let Some(py) = python() else { return };
+    const N: usize = 1200;
+    let p = TestPrefix::new();
+    let dir = scratch(&p);
+    let csv = dir.join("tip.csv");
+    write_tip_csv(&csv, N, 1000.0);
+    let mcap_path = dir.join("up.mcap");
+    // The config a user writes (docs/hardware.md): sensor-sim is the Python script, and a
+    // recorder runs first so it sees sample 0; the script waits for both subscribers.
+    let cfg = dir.join("cfg.toml");
+    let toml = format!(
+        "{TEST_CFG}\n[process.recorder]\ncommand = \"hubwatch\"\n\
+         args = [\"record\", \"--out\", \"{mcap}\", \"hubwatch/accel/0\"]\nheartbeat = false\n\
+         restart = \"never\"\n\n[process.sensor-sim]\ncommand = \"{py}\"\n\
+         args = [\"{script}\", \"--accel\", \"{csv}\", \"--rate-hz\", \"1000\", \
+         \"--subscribers\", \"2\", \"--wait-subscriber-s\", \"30\", \"--linger-s\", \"60\"]\n\
+         after = [\"recorder\"]\nprovides = [\"hubwatch/accel/0\"]\nheartbeat = false\n\
+         restart = \"never\"\n\n[process.estimator]\ncommand = \"hubwatch-estimator\"\n\
+         after = [\"recorder\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n",
+        mcap = mcap_path.display(),
+        py = py.display(),
+        script = example("publish_csv.py").display(),
+        csv = csv.display(),
+    );
+    std::fs::write(&cfg, toml).unwrap();
+    let node = create_node(&p.prefix, "test").unwrap();
+    let tip = Subscriber::<TipEstimate>::open(&node, service::TIP, &Qos::tip(1000.0, 1.0), false)
+        .unwrap();
+    let set = ChildGuard::spawn(
+        "up",
+        Command::new(env!("CARGO_BIN_EXE_hubwatch"))
+            .args(["up", "--config", cfg.to_str().unwrap(), "--duration", "30"])
+            .env("HUBWATCH_PREFIX", &p.prefix)
+            .env_remove("HUBWATCH_CONFIG")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let mut got = Vec::with_capacity(N);
+    let t0 = Instant::now();
+    while got.len() < N && t0.elapsed() < Duration::from_secs(40) {
+        match tip.receive().unwrap() {
+            Some(e) => got.push(e),
+            None => std::thread::sleep(Duration::from_millis(2)),
+        }
+    }
+    set.signal(libc::SIGINT);
+    let (_, out, err) = set.finish(Duration::from_secs(20));
+    assert_eq!(got.len(), N, "estimates from up: {out} {err}");
+    for (k, e) in got.iter().enumerate() {
+        assert_eq!(e.source_seq, k as u64, "source_seq of estimate {k}");
+    }
+    // The recorder in the set got every sample, seq 0..N-1.
+    let bytes = std::fs::read(&mcap_path).unwrap_or_else(|e| panic!("no recording: {e}; {err}"));
+    let seqs: Vec<u64> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            assert_eq!(m.channel.topic, "hubwatch/accel/0");
+            u64::from_le_bytes(m.data[..8].try_into().unwrap())
+        })
+        .collect();
+    assert_eq!(seqs, (0..N as u64).collect::<Vec<_>>(), "recorded seqs");
+    drop(tip);
+    drop(node);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -114,10 +114,10 @@ def read_sweep_csv(path):
     return bolt, exc, pts
 
 
-def wait_for_subscriber(svc, seconds):
+def wait_for_subscriber(svc, seconds, count=1):
     """Samples sent before a subscriber connects are lost (accel has no history)."""
     deadline = time.monotonic() + seconds
-    while svc.dynamic_config.number_of_subscribers == 0:
+    while svc.dynamic_config.number_of_subscribers < count:
         if time.monotonic() > deadline:
             return False
         time.sleep(0.01)
@@ -130,9 +130,11 @@ def publish_accel(node, args, values):
     pub = svc.publisher_builder().create()
     notifier = ev.notifier_builder().create()
     try:
-        if args.wait_subscriber_s > 0 and not wait_for_subscriber(svc, args.wait_subscriber_s):
-            print(f"publish_csv: no subscriber on hubwatch/accel/{args.sensor_id} "
-                  f"after {args.wait_subscriber_s} s", file=sys.stderr)
+        if args.wait_subscriber_s > 0 and not wait_for_subscriber(
+                svc, args.wait_subscriber_s, args.subscribers):
+            print(f"publish_csv: fewer than {args.subscribers} subscriber(s) on "
+                  f"hubwatch/accel/{args.sensor_id} after {args.wait_subscriber_s} s",
+                  file=sys.stderr)
             return 3
         pub.update_connections()
         period_ns = 0 if args.max else int(round(1e9 / args.rate_hz))
@@ -209,6 +211,8 @@ def main():
     p.add_argument("--max", action="store_true", help="publish as fast as possible")
     p.add_argument("--wait-subscriber-s", type=float, default=10.0,
                    help="wait this long for a subscriber before sending (0: do not wait)")
+    p.add_argument("--subscribers", type=int, default=1,
+                   help="accel: wait for this many subscribers (e.g. 2 with a recorder)")
     p.add_argument("--linger-s", type=float, default=0.0,
                    help="keep the ports open this long after the last message (a sample lives "
                         "in its publisher's memory: late readers need the publisher alive)")
@@ -234,6 +238,8 @@ def main():
         if values is not None and rc == 0:
             rc = publish_accel(node, args, values)
         return rc
+    except KeyboardInterrupt:  # SIGINT from `hubwatch up` at shutdown
+        return 130
     finally:
         del node
 
