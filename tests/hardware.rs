@@ -746,3 +746,117 @@ fn python_publisher_replaces_sensor_sim_in_up_with_a_recorder_in_the_set() {
     drop(node);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweeps_survive_record_and_replay_bit_for_bit() {
+    let p = TestPrefix::new();
+    let dir = scratch(&p);
+    let mcap_path = dir.join("sweeps.mcap");
+    let node = create_node(&p.prefix, "test").unwrap();
+    let name = service::impedance(4);
+    let sub = SliceSubscriber::<ImpedancePoint, SweepHeader>::open(
+        &node,
+        &name,
+        &Qos::impedance(),
+        false,
+    )
+    .unwrap();
+    let rec = ChildGuard::spawn(
+        "record",
+        hubwatch(
+            &p.prefix,
+            &["record", "--out", mcap_path.to_str().unwrap(), &name],
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped()),
+    );
+    // Recorder plus our subscriber: wait for both before the first sweep.
+    let publisher = ChildGuard::spawn(
+        "pub",
+        hubwatch(
+            &p.prefix,
+            &[
+                "pub",
+                "sweep",
+                "--bolt",
+                "4",
+                "--count",
+                "6",
+                "--rate-hz",
+                "10",
+                "--points",
+                "801",
+                "--wait-subscribers",
+                "2",
+            ],
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped()),
+    );
+    let mut original = Vec::new();
+    wait_until(Duration::from_secs(30), || {
+        while let Ok(Some(v)) = sub.receive_with(|h, pts| (*h, pts.to_vec())) {
+            original.push(v);
+        }
+        original.len() >= 6
+    });
+    let (ps, _, perr) = publisher.finish(Duration::from_secs(30));
+    assert!(ps.is_some_and(|s| s.success()), "pub: {perr}");
+    rec.signal(libc::SIGINT);
+    let (rs, rout, rerr) = rec.finish(Duration::from_secs(20));
+    assert!(rs.is_some_and(|s| s.success()), "record: {rout} {rerr}");
+    assert!(
+        rout.contains(&format!("{name}: 6 recorded, 0 lost")),
+        "{rout}"
+    );
+    assert_eq!(original.len(), 6);
+    drop(sub);
+    drop(node);
+
+    // Replay on a fresh prefix.
+    let q = TestPrefix::new();
+    let node = create_node(&q.prefix, "test").unwrap();
+    let sub = SliceSubscriber::<ImpedancePoint, SweepHeader>::open(
+        &node,
+        &name,
+        &Qos::impedance(),
+        false,
+    )
+    .unwrap();
+    let rp = ChildGuard::spawn(
+        "replay",
+        hubwatch(
+            &q.prefix,
+            &["replay", mcap_path.to_str().unwrap(), "--speed", "4"],
+        )
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped()),
+    );
+    let mut replayed = Vec::new();
+    wait_until(Duration::from_secs(30), || {
+        while let Ok(Some(v)) = sub.receive_with(|h, pts| (*h, pts.to_vec())) {
+            replayed.push(v);
+        }
+        replayed.len() >= 6
+    });
+    let (rs, rout, rerr) = rp.finish(Duration::from_secs(30));
+    assert!(rs.is_some_and(|s| s.success()), "replay: {rout} {rerr}");
+    assert!(
+        rout.contains("replayed 6 of 6 message(s) (0 accel, 6 sweeps)"),
+        "{rout}"
+    );
+    assert_eq!(replayed.len(), 6);
+    for (k, ((h0, p0), (h1, p1))) in original.iter().zip(&replayed).enumerate() {
+        // Everything but the restamped acquisition time is identical.
+        assert_eq!(
+            SweepHeader { t_acq_ns: 0, ..*h0 },
+            SweepHeader { t_acq_ns: 0, ..*h1 },
+            "sweep {k} header"
+        );
+        assert_eq!(p0.len(), 801);
+        assert_eq!(p0, p1, "sweep {k} points");
+    }
+    drop(sub);
+    drop(node);
+    let _ = std::fs::remove_dir_all(&dir);
+}
