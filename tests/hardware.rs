@@ -676,6 +676,97 @@ fn check_source_passes_a_good_publisher_and_fails_a_faulty_one() {
         values.contains("FAIL") && values.contains("accel_mps2 = NaN"),
         "{out}"
     );
+
+    // A publisher whose QoS differs (buffer sized for 1 kHz, the set's is for 10 kHz).
+    let dir = scratch(&p);
+    let cfg = write_cfg(&dir);
+    let q = TestPrefix::new();
+    let publisher = ChildGuard::spawn(
+        "pub",
+        hubwatch(
+            &q.prefix,
+            &[
+                "pub",
+                "accel",
+                "--count",
+                "3000",
+                "--rate-hz",
+                "1000",
+                "--wait-subscribers",
+                "1",
+            ],
+        )
+        .env("HUBWATCH_CONFIG", &cfg)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped()),
+    );
+    let node = create_node(&q.prefix, "probe").unwrap();
+    assert!(wait_until(Duration::from_secs(20), || service_exists(
+        &node,
+        "hubwatch/accel/0"
+    )));
+    let o = hubwatch(
+        &q.prefix,
+        &["check-source", "hubwatch/accel/0", "--seconds", "1"],
+    )
+    .output()
+    .unwrap();
+    drop(publisher);
+    drop(node);
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(!o.status.success(), "{out}");
+    let contract = out.lines().find(|l| l.starts_with("contract")).unwrap();
+    assert!(
+        contract.contains("FAIL") && contract.contains("DoesNotSupportRequestedMinBufferSize"),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // Sweeps: a good analyser passes; every 10th sweep non-monotonic fails on its shape.
+    let sweeps = |fault: Option<&str>| {
+        let mut args = vec![
+            "pub",
+            "sweep",
+            "--bolt",
+            "4",
+            "--count",
+            "40",
+            "--rate-hz",
+            "20",
+            "--wait-subscribers",
+            "1",
+        ];
+        if let Some(f) = fault {
+            args.extend(["--fault", f]);
+        }
+        let publisher = ChildGuard::spawn(
+            "pub",
+            hubwatch(&p.prefix, &args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        );
+        let o = hubwatch(
+            &p.prefix,
+            &["check-source", "hubwatch/impedance/4", "--seconds", "1.5"],
+        )
+        .output()
+        .unwrap();
+        drop(publisher);
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stdout).to_string(),
+        )
+    };
+    let (ok, out) = sweeps(None);
+    assert!(ok, "{out}");
+    assert!(out.contains("hubwatch.ImpedancePoint.v1"), "{out}");
+    let (ok, out) = sweeps(Some("non-monotonic"));
+    assert!(!ok, "{out}");
+    let values = out.lines().find(|l| l.starts_with("values")).unwrap();
+    assert!(
+        values.contains("FAIL") && values.contains("does not increase"),
+        "{out}"
+    );
 }
 
 #[test]
