@@ -951,3 +951,42 @@ fn sweeps_survive_record_and_replay_bit_for_bit() {
     drop(node);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn python_template_publisher_at_10_khz_passes_check_source() {
+    let Some(py) = python() else { return };
+    let p = TestPrefix::new();
+    let publisher = ChildGuard::spawn(
+        "python",
+        Command::new(&py)
+            .arg(example("publish_accel.py"))
+            .args([
+                "--prefix",
+                &p.prefix,
+                "--count",
+                "30000",
+                "--rate-hz",
+                "10000",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let node = create_node(&p.prefix, "probe").unwrap();
+    assert!(wait_until(Duration::from_secs(20), || service_exists(
+        &node,
+        "hubwatch/accel/0"
+    )));
+    let o = hubwatch(
+        &p.prefix,
+        &["check-source", "hubwatch/accel/0", "--seconds", "1.5"],
+    )
+    .output()
+    .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    let (_, pout, perr) = publisher.finish(Duration::from_secs(30));
+    assert!(o.status.success(), "{out}\n{pout} {perr}");
+    assert!(out.contains("all checks passed"), "{out}");
+    assert!(out.contains("10000.00 Hz from stamps"), "{out}");
+    assert!(pout.contains("published 30000 samples"), "{pout} {perr}");
+    drop(node);
+}
