@@ -32,6 +32,15 @@ pub enum Speed {
     Max,
 }
 
+impl std::fmt::Display for Speed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Speed::Factor(x) => write!(f, "{x}x"),
+            Speed::Max => write!(f, "max"),
+        }
+    }
+}
+
 impl std::str::FromStr for Speed {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -216,7 +225,7 @@ impl ReplayArgs {
         }
         ports.values().for_each(Port::connect);
         eprintln!(
-            "replay: {} message(s) on {} service(s) at speed {:?}",
+            "replay: {} message(s) on {} service(s) at speed {}",
             items.len(),
             ports.len(),
             self.speed
