@@ -16,6 +16,7 @@
 //! | [`sim`] | seeded truth simulators: beam excitation and the bolted hub |
 //! | [`services`] | what the service processes run: sensor-sim, estimator, classifier |
 //! | [`supervise`] | the launcher behind `hubwatch up` |
+//! | [`bench`] | latency benchmarks with raw baselines (`hubwatch bench`, `cargo bench`) |
 //! | [`plot`] | fonts and paths for the PNG figures |
 //! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
 //!
@@ -23,6 +24,7 @@
 //! (`model`, `kalman`, `impedance`, `bolts`, `sim`) are pure: no iceoryx2, no I/O, no clocks.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod bolts;
 pub mod cli;
 pub mod config;

@@ -9,6 +9,7 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
 pub mod bolts;
 pub mod ipc;
 pub mod publish;
@@ -59,6 +60,8 @@ pub enum Command {
     /// Accuracy evaluations against truth.
     #[command(subcommand)]
     Eval(EvalCommand),
+    /// Latency benchmarks with raw iceoryx2, Unix-socket and thread baselines in the same run.
+    Bench(bench::BenchArgs),
 }
 
 /// `hubwatch simulate …`
@@ -101,5 +104,6 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Classify(a) => a.run(out),
         Command::Eval(EvalCommand::Tip(a)) => a.run(out),
         Command::Eval(EvalCommand::Bolts(a)) => a.run(out),
+        Command::Bench(a) => a.run(out),
     }
 }

@@ -1,0 +1,103 @@
+//! `hubwatch bench`: the latency benchmarks of [`crate::bench`] with their baselines in the
+//! same run, and the ratio guard CI runs (`--quick --guard`).
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::bench::{self, Plan, Transport, peer::Launcher};
+use crate::transport::WaitMode;
+
+/// `hubwatch bench`
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// About a minute: fewer sizes and samples (the CI guard's mode).
+    #[arg(long)]
+    pub quick: bool,
+    /// Fail (exit 1) on gross regressions against the in-run baseline: hubwatch / raw iceoryx2
+    /// p50 over 3× or p99 over 5×. Never on absolute times.
+    #[arg(long)]
+    pub guard: bool,
+    /// Only these transports (raw-iceoryx2, hubwatch, unix-socket, threads); repeatable.
+    #[arg(long, value_name = "T")]
+    pub transport: Vec<String>,
+    /// Only these wait modes (spin, block, hybrid); repeatable.
+    #[arg(long, value_name = "MODE")]
+    pub mode: Vec<WaitMode>,
+    /// Payload sizes, bytes, for every mode (default: the plan's sweep); repeatable.
+    #[arg(long, value_name = "BYTES")]
+    pub payload: Vec<usize>,
+    /// Paced rates, Hz (default: the plan's); `0` skips the paced runs; repeatable.
+    #[arg(long, value_name = "HZ")]
+    pub rate: Vec<f64>,
+    /// Seconds per paced run.
+    #[arg(long)]
+    pub paced_s: Option<f64>,
+    /// Write the report as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write the report as Markdown tables here.
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
+    /// Write PNG plots (latency CDFs, latency vs payload, paced hops) into this directory.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Internal: run as the peer process of a measurement.
+    #[arg(long, hide = true)]
+    pub role: Option<String>,
+}
+
+impl BenchArgs {
+    /// Runs the benchmarks (or the peer role).
+    ///
+    /// # Errors
+    /// Bad arguments, unwritable outputs, or a failed guard.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        if let Some(spec) = &self.role {
+            return bench::peer::run_role(spec);
+        }
+        let mut plan = if self.quick {
+            Plan::quick()
+        } else {
+            Plan::full()
+        };
+        if !self.transport.is_empty() {
+            plan.transports = self
+                .transport
+                .iter()
+                .map(|t| Transport::parse(t))
+                .collect::<anyhow::Result<_>>()?;
+        }
+        if !self.mode.is_empty() {
+            plan.modes = self.mode.clone();
+        }
+        if !self.payload.is_empty() {
+            plan.payloads_spin = self.payload.clone();
+            plan.payloads_block = self.payload.clone();
+        }
+        if !self.rate.is_empty() {
+            plan.paced_rates_hz = self.rate.iter().copied().filter(|r| *r > 0.0).collect();
+        }
+        if let Some(s) = self.paced_s {
+            plan.paced_s = s;
+        }
+        let launcher = Launcher::current(&["bench"])?;
+        let hubwatch = launcher.exe.clone();
+        let command = std::env::args()
+            .map(|a| a.rsplit('/').next().unwrap_or_default().to_string())
+            .take(1)
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" ");
+        let report = bench::run(&plan, &launcher, Some(&hubwatch), &command, out)?;
+        bench::report::finish(
+            &report,
+            self.json.as_deref(),
+            self.markdown.as_deref(),
+            self.plot.as_deref(),
+            self.guard,
+            out,
+        )
+    }
+}
