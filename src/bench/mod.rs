@@ -359,17 +359,16 @@ pub struct Plan {
     pub spin_budget: Budget,
     /// Budget of a block or hybrid case (each round trip pays two kernel wake-ups).
     pub block_budget: Budget,
-    /// Paced runs: rates, Hz (empty: none).
-    pub paced_rates_hz: Vec<f64>,
-    /// Seconds per paced run.
-    pub paced_s: f64,
+    /// Paced runs: (rate Hz, seconds) (empty: none).
+    pub paced: Vec<(f64, f64)>,
     /// Pinning of the ping-pong sides.
     pub pinning: Pinning,
 }
 
 impl Plan {
     /// The full run (about 7 minutes): 10⁶ round trips per spin case (30 s cap), 64 B … 1 MiB
-    /// in spin, 64 B and 64 KiB for 10 s each in block and hybrid, paced 1/10/50 kHz for 60 s.
+    /// in spin, 64 B and 64 KiB for 10 s each in block and hybrid, paced 1 and 10 kHz for 20 s and
+    /// 50 kHz for 60 s.
     pub fn full() -> Self {
         Plan {
             transports: Transport::ALL.to_vec(),
@@ -384,8 +383,8 @@ impl Plan {
                 samples: 1_000_000,
                 max_s: 10.0,
             },
-            paced_rates_hz: vec![1_000.0, 10_000.0, 50_000.0],
-            paced_s: 60.0,
+            // 60 s at 50 kHz is the zero-drop criterion of issue 6.
+            paced: vec![(1_000.0, 20.0), (10_000.0, 20.0), (50_000.0, 60.0)],
             pinning: Pinning::auto(),
         }
     }
@@ -405,8 +404,7 @@ impl Plan {
                 samples: 50_000,
                 max_s: 1.5,
             },
-            paced_rates_hz: vec![10_000.0],
-            paced_s: 5.0,
+            paced: vec![(10_000.0, 5.0)],
             pinning: Pinning::auto(),
         }
     }
@@ -485,8 +483,8 @@ pub fn run(
     )?;
     let (pingpong, mut failures) = run_pingpong(plan, launcher, out)?;
     let mut paced_results = Vec::new();
-    for &rate in &plan.paced_rates_hz {
-        let r = paced::run_rate(rate, plan.paced_s, launcher, hubwatch);
+    for &(rate, secs) in &plan.paced {
+        let r = paced::run_rate(rate, secs, launcher, hubwatch);
         writeln!(out, "{}", paced::line(&r))?;
         failures.extend(r.errors.iter().cloned());
         paced_results.push(r);

@@ -31,7 +31,7 @@ pub struct BenchArgs {
     /// Paced rates, Hz (default: the plan's); `0` skips the paced runs; repeatable.
     #[arg(long, value_name = "HZ")]
     pub rate: Vec<f64>,
-    /// Seconds per paced run.
+    /// Seconds per paced run (default: the plan's).
     #[arg(long)]
     pub paced_s: Option<f64>,
     /// Write the report as JSON here.
@@ -77,10 +77,18 @@ impl BenchArgs {
             plan.payloads_block = self.payload.clone();
         }
         if !self.rate.is_empty() {
-            plan.paced_rates_hz = self.rate.iter().copied().filter(|r| *r > 0.0).collect();
-        }
-        if let Some(s) = self.paced_s {
-            plan.paced_s = s;
+            let secs = self
+                .paced_s
+                .or(plan.paced.first().map(|p| p.1))
+                .unwrap_or(5.0);
+            plan.paced = self
+                .rate
+                .iter()
+                .filter(|r| **r > 0.0)
+                .map(|r| (*r, secs))
+                .collect();
+        } else if let Some(s) = self.paced_s {
+            plan.paced.iter_mut().for_each(|p| p.1 = s);
         }
         let launcher = Launcher::current(&["bench"])?;
         let hubwatch = launcher.exe.clone();
