@@ -54,6 +54,9 @@ pub struct RawPaced {
 /// The real sensor-sim → estimator path.
 #[derive(Debug, Clone, Serialize)]
 pub struct EndToEnd {
+    /// Acquisition stamp → filter done, as recorded (no correction): compared with the raw
+    /// one-way, which is stamp-based too.
+    pub acq_to_est: Percentiles,
     /// Acquisition stamp → filter done (estimator's stamp), corrected for coordinated omission.
     pub acq_to_est_co: Percentiles,
     /// Filter done → estimate received by this process (block mode), ns.
@@ -311,6 +314,7 @@ pub fn run_e2e(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<EndTo
             }
         };
         let interval_ns = (1e9 / rate_hz) as u64;
+        let mut a2e_raw = LatencyHistogram::new();
         let (mut a2e, mut e2r, mut a2r) = (
             LatencyHistogram::new(),
             LatencyHistogram::new(),
@@ -346,6 +350,7 @@ pub fn run_e2e(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<EndTo
                         continue;
                     }
                     received += 1;
+                    a2e_raw.record(e.t_est_ns.saturating_sub(e.t_acq_ns));
                     a2e.record_corrected(e.t_est_ns.saturating_sub(e.t_acq_ns), interval_ns);
                     e2r.record(t.saturating_sub(e.t_est_ns));
                     a2r.record_corrected(t.saturating_sub(e.t_acq_ns), interval_ns);
@@ -370,6 +375,7 @@ pub fn run_e2e(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<EndTo
             anyhow::bail!("end to end: no estimates received");
         }
         Ok(EndToEnd {
+            acq_to_est: a2e_raw.percentiles(),
             acq_to_est_co: a2e.percentiles(),
             est_to_rx: e2r.percentiles(),
             acq_to_rx_co: a2r.percentiles(),
@@ -426,9 +432,10 @@ pub fn line(r: &PacedResult) -> String {
     });
     let e2e = r.e2e.as_ref().map_or("e2e failed".to_string(), |x| {
         format!(
-            "acq→est p50 {} p99 {} | est→rx p50 {} | est drops {:?} gaps {}",
+            "acq→est p50 {} p99 {} (CO p50 {}) | est→rx p50 {} | est drops {:?} gaps {}",
+            fmt_ns(x.acq_to_est.p50_ns),
+            fmt_ns(x.acq_to_est.p99_ns),
             fmt_ns(x.acq_to_est_co.p50_ns),
-            fmt_ns(x.acq_to_est_co.p99_ns),
             fmt_ns(x.est_to_rx.p50_ns),
             x.estimator_dropped,
             x.gaps_seen
@@ -453,7 +460,7 @@ pub fn ratios(rs: &[PacedResult]) -> Vec<Ratio> {
                     "paced {:.0} Hz p50: acq→estimate / (raw one-way + filter step)",
                     r.rate_hz
                 ),
-                ratio: e2e.acq_to_est_co.p50_ns as f64 / base.max(1) as f64,
+                ratio: e2e.acq_to_est.p50_ns as f64 / base.max(1) as f64,
                 target: 1.5,
                 guard: None,
             })
@@ -515,6 +522,13 @@ pub fn markdown(rs: &[PacedResult]) -> String {
             let lost = x
                 .estimator_dropped
                 .map_or("?".to_string(), |d| d.to_string());
+            row(
+                &mut s,
+                r.rate_hz,
+                "real path: acquisition → filter done (stamps)",
+                &x.acq_to_est,
+                lost.clone(),
+            );
             row(
                 &mut s,
                 r.rate_hz,

@@ -197,8 +197,8 @@ fn hops(path: &Path, r: &Report) -> anyhow::Result<()> {
         if let Some(x) = &p.e2e {
             bars.push((
                 format!("{k} kHz acq→filter done"),
-                us(x.acq_to_est_co.p50_ns),
-                us(x.acq_to_est_co.p99_ns),
+                us(x.acq_to_est.p50_ns),
+                us(x.acq_to_est.p99_ns),
             ));
             bars.push((
                 format!("{k} kHz done→received"),
