@@ -1,5 +1,5 @@
 //! Transport and pipeline latency, two processes, with raw baselines in the same run:
-//! `cargo bench --bench transport` (the full plan, about 7 minutes) or
+//! `cargo bench --bench transport` (the full plan, about 8 minutes) or
 //! `cargo bench --bench transport -- --quick`. Shares all its code with `hubwatch bench`
 //! (`hubwatch::bench`); this binary re-executes itself with `--role` as the peer process.
 

@@ -366,8 +366,8 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// The full run (about 7 minutes): 10⁶ round trips per spin case (30 s cap), 64 B … 1 MiB
-    /// in spin, 64 B and 64 KiB for 10 s each in block and hybrid, paced 1 and 10 kHz for 20 s and
+    /// The full run (about 8 minutes): 10⁶ round trips per spin case (30 s cap), 64 B … 1 MiB
+    /// in spin, 64 B and 64 KiB for 5 s each in block and hybrid, paced 1 and 10 kHz for 20 s and
     /// 50 kHz for 60 s.
     pub fn full() -> Self {
         Plan {
@@ -381,7 +381,7 @@ impl Plan {
             },
             block_budget: Budget {
                 samples: 1_000_000,
-                max_s: 10.0,
+                max_s: 5.0,
             },
             // 60 s at 50 kHz is the zero-drop criterion of issue 6.
             paced: vec![(1_000.0, 20.0), (10_000.0, 20.0), (50_000.0, 60.0)],

@@ -3,7 +3,8 @@
 //! busy-polls, as the estimator does. The end-to-end run starts the real set (`hubwatch up`
 //! with the stream rate set) and subscribes to its estimates: acquisition → filter done comes
 //! from the estimator's stamps, filter done → estimate received is measured here. Latencies
-//! from a deadline are recorded with coordinated-omission correction.
+//! from a deadline get coordinated-omission correction, applied after the run (inline it costs
+//! O(latency / interval) per record and can make a 50 kHz receiver fall behind for good).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -220,6 +221,7 @@ pub fn run_raw(
         let (mut one_way, mut co) = (LatencyHistogram::new(), LatencyHistogram::new());
         let (mut drops, mut received, mut next_seq) = (0u64, 0u64, 0u64);
         let give_up = now_ns() + ((secs + 10.0) * 1e9) as u64;
+        let mut next_signal_check = 0u64;
         'outer: loop {
             while let Some(s) = sub.receive().map_err(|e| iox_err("receive")(&e))? {
                 let t = now_ns();
@@ -232,10 +234,18 @@ pub fn run_raw(
                 next_seq = m.seq + 1;
                 received += 1;
                 one_way.record(t.saturating_sub(m.t_send_ns));
-                co.record_corrected(t.saturating_sub(m.t_sched_ns), interval_ns);
+                co.record(t.saturating_sub(m.t_sched_ns));
             }
-            if now_ns() > give_up {
+            let now = now_ns();
+            if now > give_up {
                 break;
+            }
+            // iceoryx2 holds SIGINT/SIGTERM for the node: ask it every 5 ms.
+            if now >= next_signal_check {
+                if node.wait(Duration::ZERO).is_err() {
+                    anyhow::bail!("terminated");
+                }
+                next_signal_check = now + 5_000_000;
             }
             core::hint::spin_loop();
         }
@@ -245,7 +255,7 @@ pub fn run_raw(
         }
         Ok(RawPaced {
             one_way: one_way.percentiles(),
-            from_deadline_co: co.percentiles(),
+            from_deadline_co: co.corrected(interval_ns).percentiles(),
             drops,
             received,
         })
@@ -351,9 +361,9 @@ pub fn run_e2e(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<EndTo
                     }
                     received += 1;
                     a2e_raw.record(e.t_est_ns.saturating_sub(e.t_acq_ns));
-                    a2e.record_corrected(e.t_est_ns.saturating_sub(e.t_acq_ns), interval_ns);
+                    a2e.record(e.t_est_ns.saturating_sub(e.t_acq_ns));
                     e2r.record(t.saturating_sub(e.t_est_ns));
-                    a2r.record_corrected(t.saturating_sub(e.t_acq_ns), interval_ns);
+                    a2r.record(t.saturating_sub(e.t_acq_ns));
                 }
                 Ok(if any { Activity::Busy } else { Activity::Idle })
             },
@@ -376,9 +386,9 @@ pub fn run_e2e(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<EndTo
         }
         Ok(EndToEnd {
             acq_to_est: a2e_raw.percentiles(),
-            acq_to_est_co: a2e.percentiles(),
+            acq_to_est_co: a2e.corrected(interval_ns).percentiles(),
             est_to_rx: e2r.percentiles(),
-            acq_to_rx_co: a2r.percentiles(),
+            acq_to_rx_co: a2r.corrected(interval_ns).percentiles(),
             gaps_seen: gaps,
             estimator_dropped,
             received,

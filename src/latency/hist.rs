@@ -62,6 +62,16 @@ impl LatencyHistogram {
         }
     }
 
+    /// A copy with coordinated-omission correction applied after the fact (as
+    /// [`LatencyHistogram::record_corrected`] would have, record by record). A loop that must
+    /// keep up with a fast stream records plainly and corrects at the end: correcting inline
+    /// costs O(latency / interval) per record, which at 50 kHz turns one backlog into a spiral.
+    pub fn corrected(&self, interval_ns: u64) -> LatencyHistogram {
+        LatencyHistogram {
+            h: self.h.clone_correct(interval_ns.max(1)),
+        }
+    }
+
     /// Adds every record of `other`.
     pub fn merge(&mut self, other: &LatencyHistogram) {
         // Same bounds on both sides, so `add` cannot fail for range reasons.
