@@ -267,3 +267,32 @@ pub fn online_cpus() -> usize {
     let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
     if n > 0 { n as usize } else { 1 }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_role_survives_its_command_line() {
+        let r = Role {
+            transport: Transport::UnixSocket,
+            mode: WaitMode::Hybrid,
+            payload_bytes: 65536,
+            cpu: Some(1),
+            prefix: "hb1_2_3_".into(),
+        };
+        assert_eq!(Role::parse(&r.spec()).unwrap(), r);
+        let unpinned = Role { cpu: None, ..r };
+        assert_eq!(Role::parse(&unpinned.spec()).unwrap(), unpinned);
+        assert!(Role::parse("hubwatch:spin:64").is_err());
+        assert!(Role::parse("carrier-pigeon:spin:64:-:p_").is_err());
+    }
+
+    #[test]
+    fn the_seq_travels_in_the_first_eight_bytes() {
+        let mut m = vec![0xAAu8; 64];
+        crate::bench::stamp(&mut m, 0x0102_0304_0506_0708);
+        assert_eq!(crate::bench::seq_of(&m), 0x0102_0304_0506_0708);
+        assert_eq!(m[8], 0xAA);
+    }
+}
