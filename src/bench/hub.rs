@@ -48,11 +48,8 @@ impl Ends {
     fn send(&self, seq: u64) -> anyhow::Result<()> {
         let mut src = self.src.borrow_mut();
         stamp(&mut src, seq);
-        // `send_with` is the only slice send the layer offers; an indexed copy compiles to a
-        // vectorised loop (the raw side uses `write_from_slice`, a memcpy).
-        let src: &[u8] = &src;
-        self.publisher
-            .send_with((), self.payload_bytes, |i| src[i])?;
+        // One memcpy into the loaned chunk, as the raw side's `write_from_slice`.
+        self.publisher.send_slice((), &src[..self.payload_bytes])?;
         Ok(())
     }
 

@@ -391,6 +391,29 @@ where
         let _ = self.port.update_connections();
     }
 
+    /// Sends `header` with a copy of `elements` (one memcpy into the loaned chunk).
+    ///
+    /// # Errors
+    /// More elements than the publisher's maximum, or loan/send/notify failures.
+    pub fn send_slice(&self, header: H, elements: &[T]) -> Result<usize, TransportError> {
+        if elements.len() > self.max_len {
+            return Err(TransportError::Loan(
+                iceoryx2::port::LoanError::ExceedsMaxLoanSize,
+            ));
+        }
+        let mut sample = self
+            .port
+            .loan_slice_uninit(elements.len())
+            .map_err(TransportError::Loan)?;
+        *sample.user_header_mut() = header;
+        let reached = sample
+            .write_from_slice(elements)
+            .send()
+            .map_err(TransportError::Send)?;
+        self.notifier.notify().map_err(TransportError::Notify)?;
+        Ok(reached)
+    }
+
     /// Sends `header` with `len` elements written in place by `element(i)`.
     ///
     /// # Errors
