@@ -84,7 +84,6 @@ impl Heartbeat {
         let p: Percentiles = self.window.percentiles();
         let c = self.counters;
         let mut s = self.template;
-        s.seq = self.template.seq;
         s.t_ns = now_ns();
         s.received = c.received;
         s.published = c.published;

@@ -136,7 +136,7 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
             break Err(e.into());
         }
         accel_sent += 1;
-        hb.record_latency(t_acq_ns - deadline);
+        hb.record_latency(t_acq_ns.saturating_sub(deadline));
         k += 1;
         if t_acq_ns >= next_beat {
             next_beat += HEARTBEAT_PERIOD.as_nanos() as u64;
