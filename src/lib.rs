@@ -5,27 +5,28 @@
 //!
 //! | module | owns |
 //! |---|---|
-//! | [`contract`] | message types, service names, one QoS builder per service, contract printing |
+//! | [`contract`] | message types, service names, one QoS builder per service, the time base, contract printing |
 //! | [`transport`] | iceoryx2 node with prefix isolation, typed ports, wait modes, cleanup |
-//! | [`latency`] | monotonic stamps, histograms, percentiles, the `ProcessStats` heartbeat |
+//! | [`latency`] | histograms, percentiles, the one pacer, the `ProcessStats` heartbeat |
 //! | [`config`] | `hubwatch.toml` schema, embedded default, validation |
 //! | [`model`] | finite-element beam, 2-DOF model, damping, modal reduction, discretisation |
 //! | [`kalman`] | steady-state, time-varying and input-state Kalman filters, DARE |
 //! | [`impedance`] | PZT admittance, peak and damping estimation |
 //! | [`bolts`] | calibration, torque inversion, red/yellow/green, damage indices |
-//! | [`sim`] | seeded truth simulators: beam excitation and the bolted hub |
+//! | [`sim`] | seeded truth simulators (beam, bolted hub) and the evaluations built on them |
 //! | [`stream`] | the contract's `seq` rule applied: gaps, new sources, rejections, intervals |
 //! | [`services`] | what the service processes run: sensor-sim, estimator, classifier |
 //! | [`supervise`] | the launcher behind `hubwatch up` |
 //! | [`bench`] | latency benchmarks with raw baselines (`hubwatch bench`, `cargo bench`) |
 //! | [`formats`] | file and environment formats: CSV, MCAP, the launch environment |
 //! | [`tools`] | what the operator tools compute: echo, hz, check-source, record, replay, pub |
-//! | [`plot`] | fonts and paths for the PNG figures |
+//! | [`plot`] | PNG figures, drawn only from result structs |
 //! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
 //!
 //! Dependencies point one way: `contract ← transport ← latency ← services`, and `contract ←
 //! stream ← services` (the `seq` rule, pure). The science modules
 //! (`model`, `kalman`, `impedance`, `bolts`, `sim`) are pure: no iceoryx2, no I/O, no clocks.
+//! The floors, the rules and where each concern lives: `docs/architecture.md`.
 #![warn(missing_docs)]
 
 pub mod bench;

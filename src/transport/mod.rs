@@ -1,11 +1,12 @@
 //! iceoryx2 behind one small API: node creation with prefix isolation ([`node`]), typed ports
 //! opened with the contract's QoS ([`ports`]), the wait modes ([`wait`], [`run`]), termination
-//! requests ([`signal`]) and cleanup of a prefix ([`cleanup`]). Nothing else in hubwatch imports
+//! requests ([`signal`]), the prefix rule ([`prefix`]) and cleanup of a prefix ([`cleanup`]). Nothing else in hubwatch imports
 //! iceoryx2 (except the derive in `contract`), so an upgrade touches two modules.
 
 pub mod cleanup;
 pub mod node;
 pub mod ports;
+pub mod prefix;
 pub mod run;
 pub mod signal;
 pub mod wait;

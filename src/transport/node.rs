@@ -15,13 +15,13 @@ pub type IoxNode = Node<Svc>;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum TransportError {
-    /// The prefix is not a valid prefix (see [`super::cleanup::check_prefix`]).
+    /// The prefix is not a valid prefix (see [`super::prefix::check_prefix`]).
     #[error("invalid prefix `{prefix}`: {why}")]
     Prefix {
         /// The rejected prefix.
         prefix: String,
         /// The rule it breaks.
-        why: super::cleanup::PrefixError,
+        why: super::prefix::PrefixError,
     },
     /// A service or node name iceoryx2 rejects.
     #[error("invalid name `{name}`")]
@@ -111,16 +111,16 @@ pub enum TransportError {
 ///
 /// # Errors
 /// [`TransportError::Prefix`] when the prefix breaks a rule of
-/// [`super::cleanup::check_prefix`].
+/// [`super::prefix::check_prefix`].
 pub fn iox_config(prefix: &str) -> Result<IoxConfig, TransportError> {
     let bad = |why| TransportError::Prefix {
         prefix: prefix.to_string(),
         why,
     };
-    super::cleanup::check_prefix(prefix).map_err(bad)?;
+    super::prefix::check_prefix(prefix).map_err(bad)?;
     let mut cfg = IoxConfig::default();
     cfg.global.prefix =
-        FileName::new(prefix.as_bytes()).map_err(|_| bad(super::cleanup::PrefixError::Empty))?;
+        FileName::new(prefix.as_bytes()).map_err(|_| bad(super::prefix::PrefixError::Empty))?;
     Ok(cfg)
 }
 

@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use super::node::IoxNode;
+use iceoryx2::prelude::{Node, ipc};
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -23,7 +23,7 @@ pub fn stop_latched() -> bool {
 /// (SIGINT/SIGTERM). An interruption by any other signal (SIGCONT after SIGSTOP, SIGCHLD) is
 /// not a request to stop: it only ends the sleep early, and a real SIGINT that interrupted the
 /// sleep is reported by the next call.
-pub fn sleep(node: &IoxNode, d: Duration) -> bool {
+pub fn sleep(node: &Node<ipc::Service>, d: Duration) -> bool {
     if stop_latched() {
         return true;
     }
@@ -39,6 +39,6 @@ pub fn sleep(node: &IoxNode, d: Duration) -> bool {
 
 /// Whether the process has been asked to stop. Checks the latch, then asks iceoryx2, which
 /// costs a `nanosleep(0)` syscall: busy loops call it every few milliseconds, not per sample.
-pub fn stop_requested(node: &IoxNode) -> bool {
+pub fn stop_requested(node: &Node<ipc::Service>) -> bool {
     sleep(node, Duration::ZERO)
 }

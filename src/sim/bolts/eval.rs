@@ -14,6 +14,7 @@ use crate::impedance::{DampingEstimator, EstimatorConfig, MAX_SWEEP_POINTS, Meth
 
 pub mod cx100;
 pub mod markdown;
+mod markdown_install;
 pub mod reference;
 pub mod temperature;
 
