@@ -167,6 +167,12 @@ pub struct EstimateArgs {
     /// DM-AKF dummy zero-deflection measurement σ, m (4–10× the expected peak).
     #[arg(long, default_value_t = 0.1)]
     pub dummy_sigma_m: f64,
+    /// Accelerometer full scale, m/s²: a finite sample beyond it is refused (flags 1).
+    #[arg(long, default_value_t = 2000.0)]
+    pub full_scale_mps2: f64,
+    /// State guard, m: a non-finite estimate or one beyond it resets the filter (flags 11).
+    #[arg(long, default_value_t = 10.0)]
+    pub guard_deflection_m: f64,
     /// Input CSV with an accel_mps2 column.
     #[arg(long = "in")]
     pub input: PathBuf,
@@ -191,6 +197,8 @@ impl EstimateArgs {
             calibrate_f1_hz: self.calibrate_f1_hz,
             input_walk_n: self.input_walk_n,
             dummy_sigma_m: self.dummy_sigma_m,
+            full_scale_mps2: self.full_scale_mps2,
+            guard_deflection_m: self.guard_deflection_m,
             ..TipFilterConfig::default()
         };
         let (accel, times) = read_accel_csv(&self.input)?;
@@ -217,9 +225,11 @@ impl EstimateArgs {
         let c = filter.counters();
         writeln!(
             out,
-            "{} samples ({} rejected) through {} in {:.3} ms: {:.0} ns/step, {:.2} M samples/s; wrote {}",
+            "{} samples ({} rejected, {} beyond full scale, {} guard resets) through {} in {:.3} ms: {:.0} ns/step, {:.2} M samples/s; wrote {}",
             accel.len(),
-            c.rejected,
+            c.rejected + c.out_of_range,
+            c.out_of_range,
+            c.guard_resets,
             self.filter,
             elapsed.as_secs_f64() * 1e3,
             elapsed.as_secs_f64() * 1e9 / n,
@@ -283,12 +293,17 @@ mod tests {
             calibrate_f1_hz: None,
             input_walk_n: 3.0,
             dummy_sigma_m: 0.1,
+            full_scale_mps2: 2000.0,
+            guard_deflection_m: 10.0,
             input: truth.clone(),
             out: tip.clone(),
         };
         est.run(&mut sink).unwrap();
         let report = String::from_utf8(sink).unwrap();
-        assert!(report.contains("2000 samples (1 rejected)"), "{report}");
+        assert!(
+            report.contains("2000 samples (1 rejected, 0 beyond"),
+            "{report}"
+        );
         let out = std::fs::read_to_string(&tip).unwrap();
         let rows: Vec<&str> = out.lines().filter(|l| !l.starts_with('#')).collect();
         assert_eq!(

@@ -126,8 +126,8 @@ pub struct TipEstimate {
     pub sigma_m: f64,
     /// Measurement innovation (measured minus predicted acceleration), m/s².
     pub innovation_mps2: f64,
-    /// [`TIP_FLAG_GAP`], [`TIP_FLAG_RESET`], [`TIP_FLAG_NEW_SOURCE`]; 0 for an estimate that
-    /// follows its predecessor without a gap.
+    /// [`TIP_FLAG_GAP`], [`TIP_FLAG_RESET`], [`TIP_FLAG_NEW_SOURCE`], [`TIP_FLAG_GUARD`]; 0
+    /// for an estimate that follows its predecessor without a gap.
     pub flags: u32,
     /// Keeps the struct free of padding.
     pub _reserved: u32,
@@ -142,6 +142,9 @@ pub const TIP_FLAG_RESET: u32 = 2;
 /// `TipEstimate::flags` bit: the first estimate from a new source (a restarted publisher, or
 /// one whose `seq` moved on); see the `seq` rule in `docs/contract.md`.
 pub const TIP_FLAG_NEW_SOURCE: u32 = 4;
+/// `TipEstimate::flags` bit: the state guard reset the filter before this sample (an estimate
+/// was non-finite or beyond `[tip] guard_deflection_m`); set with [`TIP_FLAG_RESET`].
+pub const TIP_FLAG_GUARD: u32 = 8;
 
 /// One classified sweep, published by the classifier on `hubwatch/bolts`.
 #[derive(

@@ -1,13 +1,17 @@
 //! Building a filter from its configuration ([`build`]) and running one over a whole record
-//! ([`estimate_record`]). Design allocates; the returned filter's steps never do.
+//! ([`estimate_record`]). Design allocates; the returned filter's steps never do. Every built
+//! filter sits behind the range check and state guard ([`super::guard::Guarded`]).
 
 use nalgebra::DMatrix;
+
+use crate::contract::{TIP_FLAG_GAP, TIP_FLAG_GUARD, TIP_FLAG_RESET};
 
 use super::config::TipFilterConfig;
 use super::design::FilterModel;
 use super::dmakf::DmAkf;
 use super::filter::{FilterKind, KalmanError, TipEstimate, TipFilter};
 use super::gdm::Gdm;
+use super::guard::Guarded;
 use super::sskf::Sskf;
 use super::tvkf::Tvkf;
 
@@ -29,7 +33,7 @@ pub fn build_from_model(
     config: &TipFilterConfig,
     model: &FilterModel,
 ) -> Result<Box<dyn TipFilter>, KalmanError> {
-    Ok(match config.filter {
+    let inner: Box<dyn TipFilter> = match config.filter {
         FilterKind::Sskf => Box::new(Sskf::new(model)?),
         FilterKind::Tvkf => {
             let n = model.n_states();
@@ -48,18 +52,29 @@ pub fn build_from_model(
             config.input_walk_n,
             config.dummy_sigma_m,
         )?),
-    })
+    };
+    Ok(Box::new(Guarded::new(
+        inner,
+        config.full_scale_mps2,
+        config.guard_deflection_m,
+    )))
 }
 
 /// Steps `filter` over a whole record: each estimate with flags 0, or, for a rejected sample,
-/// the prediction through it ([`TipFilter::skip`]) with flags 1.
+/// the prediction through it ([`TipFilter::skip`]) with [`TIP_FLAG_GAP`]; when the state
+/// guard reset the filter on that sample, also [`TIP_FLAG_RESET`] and [`TIP_FLAG_GUARD`]
+/// (the flags of the live `TipEstimate`).
 #[must_use]
 pub fn estimate_record(filter: &mut dyn TipFilter, accel_mps2: &[f64]) -> Vec<(TipEstimate, u32)> {
     accel_mps2
         .iter()
         .map(|&y| match filter.step(y) {
             Ok(e) => (e, 0),
-            Err(_) => (filter.skip(), 1),
+            Err(KalmanError::StateGuard { .. }) => (
+                filter.skip(),
+                TIP_FLAG_GAP | TIP_FLAG_RESET | TIP_FLAG_GUARD,
+            ),
+            Err(_) => (filter.skip(), TIP_FLAG_GAP),
         })
         .collect()
 }

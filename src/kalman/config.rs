@@ -21,6 +21,8 @@ use crate::model::Preset;
 /// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
 /// input_walk_n = 3.0        # DM-AKF force random-walk σ per sample, N
 /// dummy_sigma_m = 0.1       # DM-AKF dummy-deflection σ, m (4–10× the expected peak)
+/// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
+/// guard_deflection_m = 10.0 # an estimate beyond this (or non-finite) resets the filter
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -51,6 +53,13 @@ pub struct TipFilterConfig {
     /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
     /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
     pub hp_cutoff_hz: Option<f64>,
+    /// Accelerometer full scale, m/s² (> 0): a finite sample with a larger magnitude is
+    /// refused and counted, never fed to the filter. Default 2000 m/s² (≈ 200 g, above most
+    /// vibration accelerometers' range); set it to the sensor's datasheet range.
+    pub full_scale_mps2: f64,
+    /// State guard, m (> 0): an estimate with a larger |deflection|, or any non-finite
+    /// estimate, resets the filter (counted, flagged). Default 10 m: ten blade lengths.
+    pub guard_deflection_m: f64,
 }
 
 impl Default for TipFilterConfig {
@@ -68,6 +77,8 @@ impl Default for TipFilterConfig {
             input_walk_n: 3.0,
             dummy_sigma_m: 0.1,
             hp_cutoff_hz: None,
+            full_scale_mps2: 2000.0,
+            guard_deflection_m: 10.0,
         }
     }
 }
@@ -102,6 +113,16 @@ impl TipFilterConfig {
                 "calibrate_f1_hz",
                 self.calibrate_f1_hz.unwrap_or(1.0),
                 self.calibrate_f1_hz.is_none_or(|f| f > 0.0),
+            ),
+            (
+                "full_scale_mps2",
+                self.full_scale_mps2,
+                self.full_scale_mps2 > 0.0,
+            ),
+            (
+                "guard_deflection_m",
+                self.guard_deflection_m,
+                self.guard_deflection_m > 0.0,
             ),
             (
                 "hp_cutoff_hz",

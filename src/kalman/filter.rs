@@ -31,6 +31,26 @@ pub enum KalmanError {
         /// The sample.
         value: f64,
     },
+    /// A finite sample beyond the accelerometer's full scale (`[tip] full_scale_mps2`); the
+    /// state was not changed.
+    #[error("acceleration sample {value:e} m/s² is beyond the full scale ±{full_scale} m/s²")]
+    OutOfRange {
+        /// The sample.
+        value: f64,
+        /// The configured full scale, m/s².
+        full_scale: f64,
+    },
+    /// The estimate was non-finite or beyond the plausible deflection
+    /// (`[tip] guard_deflection_m`): the filter was reset to its initial state.
+    #[error(
+        "implausible deflection estimate {deflection_m:e} m (guard ±{limit_m} m): filter reset"
+    )]
+    StateGuard {
+        /// The estimate that tripped the guard, m.
+        deflection_m: f64,
+        /// The guard, m.
+        limit_m: f64,
+    },
     /// The innovation variance is not positive and finite; the prior was kept.
     #[error("innovation variance {variance} is not positive")]
     InnovationVariance {
@@ -87,6 +107,10 @@ pub struct FilterCounters {
     pub rejected: u64,
     /// Missing samples predicted through.
     pub skipped: u64,
+    /// Finite samples refused as beyond the full scale ([`KalmanError::OutOfRange`]).
+    pub out_of_range: u64,
+    /// Resets by the state guard ([`KalmanError::StateGuard`]).
+    pub guard_resets: u64,
 }
 
 /// A per-sample tip-deflection filter.

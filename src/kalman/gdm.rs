@@ -149,7 +149,6 @@ impl TipFilter for Gdm {
         self.tmp.axpy(accel_mps2, &self.b_inv, 1.0);
         std::mem::swap(&mut self.x, &mut self.tmp);
         self.counters.steps += 1;
-        debug_assert!(est.deflection_m.is_finite() && est.sigma_m.is_finite());
         Ok(est)
     }
 

@@ -6,8 +6,11 @@
 //! [`Gdm`] (joint input-state inversion with a drift-control high-pass; refuses
 //! non-minimum-phase pairs) and [`DmAkf`] (augmented force state plus a dummy displacement
 //! measurement: real time, no high-pass).
-//! A step takes one acceleration sample (m/s²) and allocates nothing; a non-finite sample is rejected with [`KalmanError::NonFiniteSample`], counted, and leaves
-//! the state untouched; [`TipFilter::skip`] predicts through a missing sample.
+//! A step takes one acceleration sample (m/s²) and allocates nothing; a non-finite sample is
+//! rejected with [`KalmanError::NonFiniteSample`], counted, and leaves the state untouched, and
+//! so is a finite one beyond the accelerometer's full scale ([`KalmanError::OutOfRange`]); an
+//! implausible estimate resets the filter ([`KalmanError::StateGuard`], [`guard`]);
+//! [`TipFilter::skip`] predicts through a missing sample.
 //!
 //! # Live use
 //! ```
@@ -38,6 +41,7 @@ pub mod design;
 pub mod dmakf;
 pub mod filter;
 pub mod gdm;
+pub mod guard;
 pub mod metrics;
 pub mod report;
 pub mod sskf;
@@ -52,5 +56,6 @@ pub use design::FilterModel;
 pub use dmakf::DmAkf;
 pub use filter::{FilterCounters, FilterKind, KalmanError, TipEstimate, TipFilter};
 pub use gdm::Gdm;
+pub use guard::Guarded;
 pub use sskf::Sskf;
 pub use tvkf::Tvkf;

@@ -92,7 +92,6 @@ impl TipFilter for Sskf {
         self.tmp.axpy(accel_mps2, &self.gamma, 1.0);
         std::mem::swap(&mut self.x, &mut self.tmp);
         self.counters.steps += 1;
-        debug_assert!(est.deflection_m.is_finite() && est.sigma_m.is_finite());
         Ok(est)
     }
 

@@ -136,7 +136,8 @@ fn skip_predicts_without_touching_the_counters_of_steps() {
         FilterCounters {
             steps: 1,
             rejected: 0,
-            skipped: 1
+            skipped: 1,
+            ..FilterCounters::default()
         }
     );
 }

@@ -159,7 +159,6 @@ impl TipFilter for Tvkf {
                 .all(|v| *v >= -1e-300 && v.is_finite())
         );
         self.counters.steps += 1;
-        debug_assert!(est.deflection_m.is_finite() && est.sigma_m.is_finite());
         Ok(est)
     }
 

@@ -1,13 +1,14 @@
 //! [`EstimatorCore`]: everything the estimator does with one acceleration sample, without
 //! shared memory or a clock: the `seq` rule ([`crate::stream`]), the sensor-id check, gaps
-//! predicted through (or a filter restart when too long), one filter step, the outgoing
+//! predicted through (or a filter restart when too long), one filter step behind the range
+//! check and state guard ([`crate::kalman::guard`]), the outgoing
 //! [`TipEstimate`] and the heartbeat counters. The caller passes the receive time and stamps
 //! `t_est_ns` itself just before sending, so the latency it records includes the filter step.
 //!
 //! Per sample: no allocation, no lock, no log, no clock read.
 
 use crate::contract::{
-    AccelSample, TIP_FLAG_GAP, TIP_FLAG_NEW_SOURCE, TIP_FLAG_RESET, TipEstimate,
+    AccelSample, TIP_FLAG_GAP, TIP_FLAG_GUARD, TIP_FLAG_NEW_SOURCE, TIP_FLAG_RESET, TipEstimate,
 };
 use crate::kalman::{KalmanError, TipFilter};
 use crate::latency::heartbeat::Counters;
@@ -52,8 +53,10 @@ pub enum Invalid {
     /// Rejected by the contract's `seq` rule (stamp in the future or backwards, `seq`
     /// backwards or jumping).
     Stream(Reject),
-    /// The filter refused the measurement (non-finite, out of range, failed update); its
-    /// state is unchanged.
+    /// The filter refused the measurement: non-finite, beyond the accelerometer's full scale
+    /// ([`KalmanError::OutOfRange`]) or a failed update, with the state unchanged; or the
+    /// state guard reset the filter ([`KalmanError::StateGuard`], the next estimate carries
+    /// `TIP_FLAG_RESET | TIP_FLAG_GUARD`).
     Filter(KalmanError),
 }
 
@@ -149,7 +152,10 @@ impl EstimatorCore {
                 Outcome::Estimate(msg)
             }
             Err(e) => {
-                if in_stream {
+                if let KalmanError::StateGuard { .. } = e {
+                    // The guard has reset the filter: the next estimate starts afresh.
+                    self.pending_flags |= TIP_FLAG_GAP | TIP_FLAG_RESET | TIP_FLAG_GUARD;
+                } else if in_stream {
                     self.predict_through(1);
                 }
                 self.invalid(Invalid::Filter(e))
