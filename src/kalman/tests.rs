@@ -255,3 +255,36 @@ fn dm_akf_dare_is_solved_and_its_drift_is_bounded() {
         Err(KalmanError::BadConfig { .. })
     ));
 }
+
+#[test]
+fn event_stats_are_the_median_p90_and_worst_of_the_events() {
+    use super::metrics::{EventStats, coverage_2sigma_pct, event_peak_errors};
+    // Ten events with peak errors −5 … +4 % (truth peak 1, estimate peak 1 + e/100).
+    let truth: Vec<f64> = (0..100)
+        .map(|i| if i % 10 == 5 { 1.0 } else { 0.0 })
+        .collect();
+    let est: Vec<f64> = (0..100)
+        .map(|i| {
+            if i % 10 == 5 {
+                1.0 + ((i / 10) as f64 - 5.0) / 100.0
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let windows: Vec<(usize, usize)> = (0..10).map(|k| (10 * k, 10 * k + 10)).collect();
+    let e = event_peak_errors(&truth, &est, &windows);
+    assert_eq!(e.len(), 10);
+    for (k, x) in e.iter().enumerate() {
+        assert!((x - (k as f64 - 5.0)).abs() < 1e-9, "event {k}: {x}");
+    }
+    let s = EventStats::of(&e).unwrap();
+    // Sorted −5 … 4: median (−1 + 0)/2; |e| sorted 0,1,1,2,2,3,3,4,4,5: rank 9 → 4; worst −5.
+    assert!((s.median_pct + 0.5).abs() < 1e-9, "{s:?}");
+    assert!((s.p90_abs_pct - 4.0).abs() < 1e-9, "{s:?}");
+    assert!((s.worst_pct + 5.0).abs() < 1e-9, "{s:?}");
+    assert_eq!(EventStats::of(&[]), None);
+    // Coverage: errors 0, 1, 2, 3 against σ = 1 → |e| ≤ 2 for three of four.
+    let c = coverage_2sigma_pct(&[0.0; 4], &[0.0, 1.0, 2.0, 3.0], &[1.0; 4]);
+    assert!((c - 75.0).abs() < 1e-12, "{c}");
+}

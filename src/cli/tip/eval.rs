@@ -11,9 +11,10 @@ use crate::model::analytic::ConvergenceTable;
 use crate::plot::tip as plots;
 use crate::sim::tip::Hold;
 use crate::sim::tip::matrix::{
-    FIGURE_CELLS, MatrixReport, MatrixSpec, Metric, check_targets, fastest_steps, run_matrix,
+    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps, run_seeds,
 };
 use crate::sim::tip::sensitivity::{FilterSensitivity, sensitivity};
+use crate::sim::tip::targets::{Metric, SeedStat, check_targets};
 
 /// `hubwatch eval tip`
 #[derive(Debug, Args)]
@@ -24,18 +25,42 @@ pub struct EvalTipArgs {
     /// Also run the one-at-a-time ±10 % sensitivity study.
     #[arg(long)]
     pub sensitivity: bool,
-    /// Only the SCIENCE §10 cells (blade tip/tip, chirp and impulses, 5 % noise, no TVKF).
+    /// Only the target cells (blade tip/tip, chirp and impulses, 5 % noise, no TVKF).
     #[arg(long)]
     pub quick: bool,
-    /// RNG seed of every truth run.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// RNG seeds of the truth runs: one (`3`), a range (`1-8`) or a list (`1,4,9`). Each cell
+    /// is printed as mean ± spread over them, each target as met in k/n (met: k ≥ 7/8 n).
+    #[arg(long, default_value = "1", value_parser = parse_seeds)]
+    pub seeds: Seeds,
     /// Force interpolation of the mismatched truth: foh (continuous) or zoh (staircase).
     #[arg(long, default_value = "foh")]
     pub truth_hold: Hold,
     /// Exact sub-steps per sample of the mismatched truth.
     #[arg(long, default_value_t = 10)]
     pub truth_oversample: usize,
+}
+
+/// A list of seeds (`--seeds`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Seeds(pub Vec<u64>);
+
+fn parse_seeds(s: &str) -> Result<Seeds, String> {
+    let bad = || format!("seeds {s:?}: expected N, A-B (A ≤ B, at most 64 seeds) or N,M,…");
+    let seeds: Vec<u64> = if let Some((a, b)) = s.split_once('-') {
+        let (a, b) = (a.trim().parse::<u64>(), b.trim().parse::<u64>());
+        match (a, b) {
+            (Ok(a), Ok(b)) if a <= b && b - a < 64 => (a..=b).collect(),
+            _ => return Err(bad()),
+        }
+    } else {
+        s.split(',')
+            .map(|x| x.trim().parse::<u64>().map_err(|_| bad()))
+            .collect::<Result<_, _>>()?
+    };
+    if seeds.is_empty() || seeds.len() > 64 {
+        return Err(bad());
+    }
+    Ok(Seeds(seeds))
 }
 
 impl EvalTipArgs {
@@ -46,21 +71,21 @@ impl EvalTipArgs {
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         let spec = MatrixSpec {
             quick: self.quick,
-            seed: self.seed,
+            seed: self.seeds.0[0],
             truth_hold: self.truth_hold,
             truth_oversample: self.truth_oversample,
             keep_traces: self.plot.is_some(),
         };
         let origin = Instant::now();
         let clock = || origin.elapsed().as_nanos() as u64;
-        let report = run_matrix(&spec, &clock)?;
-        print_matrix(out, &report)?;
-        print_targets(out, &report)?;
+        let reports = run_seeds(&spec, &self.seeds.0, &clock)?;
+        print_matrix(out, &reports, &self.seeds.0)?;
+        print_targets(out, &reports)?;
         if let Some(dir) = &self.plot {
-            write_figures(out, dir, &report)?;
+            write_figures(out, dir, &reports[0])?;
         }
         if self.sensitivity {
-            let study = sensitivity(self.seed)?;
+            let study = sensitivity(self.seeds.0[0])?;
             print_sensitivity(out, &study)?;
             if let Some(dir) = &self.plot {
                 let path = plots::tornado(dir, &study)?;
@@ -71,39 +96,82 @@ impl EvalTipArgs {
     }
 }
 
-fn print_matrix(out: &mut dyn Write, report: &MatrixReport) -> anyhow::Result<()> {
-    let spec = &report.spec;
+/// One score over the seeds: the value for one seed, mean ± spread for several.
+fn cell(xs: &[f64], signed: bool, digits: usize) -> String {
+    match SeedStat::of(xs) {
+        None => "–".into(),
+        Some(s) if xs.len() == 1 && signed => format!("{:+.digits$}", s.mean),
+        Some(s) if xs.len() == 1 => format!("{:.digits$}", s.mean),
+        Some(s) if signed => format!("{:+.digits$} ± {:.digits$}", s.mean, s.spread),
+        Some(s) => format!("{:.digits$} ± {:.digits$}", s.mean, s.spread),
+    }
+}
+
+fn seeds_label(seeds: &[u64]) -> String {
+    match seeds {
+        [one] => format!("seed {one}"),
+        [first, .., last] if (last - first) as usize + 1 == seeds.len() => {
+            format!("seeds {first}–{last}, mean ± spread (sample SD)")
+        }
+        _ => format!("seeds {seeds:?}, mean ± spread (sample SD)"),
+    }
+}
+
+fn print_matrix(
+    out: &mut dyn Write,
+    reports: &[MatrixReport],
+    seeds: &[u64],
+) -> anyhow::Result<()> {
+    let spec = &reports[0].spec;
     writeln!(
         out,
-        "tip-deflection evaluation: 1 kHz, 40 s, seed {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
-        spec.seed, spec.truth_hold, spec.truth_oversample
+        "tip-deflection evaluation: 1 kHz, 40 s, {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
+        seeds_label(seeds),
+        spec.truth_hold,
+        spec.truth_oversample
     )?;
     writeln!(
         out,
-        "dynamic band = zero-phase 4th-order Butterworth high-pass at f1/3 on truth and estimate\n"
+        "dynamic band = zero-phase 4th-order Butterworth high-pass at f1/3 on truth and estimate, scored without\n\
+         3/f_c at each end; events = per-impulse band peak errors (median, p90 of |e|, worst); 2σ cov = share of\n\
+         samples with |raw error| ≤ 2σ (filter's own σ)\n"
     )?;
     writeln!(
         out,
-        "| preset | excitation | filter | truth | noise % | band peak % | band NRMSE % | raw peak % | raw NRMSE % | ns/step |"
+        "| preset | excitation | filter | truth | noise % | band peak % | band NRMSE % | event median % | event p90 % | event worst % | raw peak % | raw NRMSE % | 2σ cov % | ns/step |"
     )?;
-    writeln!(out, "|---|---|---|---|---|---|---|---|---|---|")?;
-    for r in &report.rows {
+    writeln!(
+        out,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    )?;
+    for (i, r) in reports[0].rows.iter().enumerate() {
+        let same: Vec<&MatrixRow> = reports.iter().filter_map(|rep| rep.rows.get(i)).collect();
+        let col = |f: &dyn Fn(&MatrixRow) -> Option<f64>| -> Vec<f64> {
+            same.iter().filter_map(|r| f(r)).collect()
+        };
+        let ns = col(&|r| Some(r.step_ns))
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
         writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:+.2} | {:.2} | {:+.2} | {:.1} | {:.0} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} |",
             r.preset,
             r.excitation,
             r.variant.name(),
             if r.matched { "matched" } else { "mismatched" },
             r.noise_pct,
-            r.band.peak_pct,
-            r.band.nrmse_pct,
-            r.raw.peak_pct,
-            r.raw.nrmse_pct,
-            r.step_ns
+            cell(&col(&|r| Some(r.band.peak_pct)), true, 2),
+            cell(&col(&|r| Some(r.band.nrmse_pct)), false, 2),
+            cell(&col(&|r| r.events.map(|e| e.median_pct)), true, 2),
+            cell(&col(&|r| r.events.map(|e| e.p90_abs_pct)), false, 2),
+            cell(&col(&|r| r.events.map(|e| e.worst_pct)), true, 2),
+            cell(&col(&|r| Some(r.raw.peak_pct)), true, 2),
+            cell(&col(&|r| Some(r.raw.nrmse_pct)), false, 1),
+            cell(&col(&|r| Some(r.coverage_pct)), false, 1),
+            ns
         )?;
     }
-    match &report.lab_beam_refusal {
+    match &reports[0].lab_beam_refusal {
         Some(e) => writeln!(
             out,
             "\nlab-beam (non-collocated) gdm at 10 kHz: refused: {e}"
@@ -113,41 +181,51 @@ fn print_matrix(out: &mut dyn Write, report: &MatrixReport) -> anyhow::Result<()
     Ok(())
 }
 
-fn print_targets(out: &mut dyn Write, report: &MatrixReport) -> anyhow::Result<()> {
+fn print_targets(out: &mut dyn Write, reports: &[MatrixReport]) -> anyhow::Result<()> {
     writeln!(
         out,
-        "\nSCIENCE §10 targets (blade-1m-tip, 5 % noise, dynamic band):"
+        "\ntargets (blade-1m-tip, 5 % noise; met = in at least 7/8 of the seeds):"
     )?;
-    for check in check_targets(report) {
+    for check in check_targets(reports) {
         let t = &check.target;
+        let bound = match t.metric {
+            Metric::Coverage => format!("{}–{} %", t.lo_pct, t.bound_pct),
+            _ => format!("≤ {} %", t.bound_pct),
+        };
         let cells: Vec<String> = check
             .cells
             .iter()
-            .map(|(v, x, ok)| {
-                let verdict = if *ok { "meets" } else { "MISSES" };
-                // Round 1 printed the chirp NRMSE without a sign; kept until the tables change.
-                if t.metric == Metric::Nrmse && t.label.starts_with("chirp") {
-                    format!("{} {x:.2} % {verdict}", v.name())
+            .map(|v| {
+                let x = if v.seeds > 1 {
+                    format!("{:+.2} ± {:.2} %", v.stat.mean, v.stat.spread)
                 } else {
-                    format!("{} {x:+.2} % {verdict}", v.name())
-                }
+                    format!("{:+.2} %", v.stat.mean)
+                };
+                let short = t.shortfall(v.stat.mean);
+                let verdict = if v.met() {
+                    "meets".to_string()
+                } else if short > 0.0 {
+                    format!("MISSES: mean off by {short:.2} points")
+                } else {
+                    "MISSES: mean within, too few seeds".to_string()
+                };
+                format!(
+                    "{} {x} met in {}/{} → {verdict}",
+                    v.variant.name(),
+                    v.met_in,
+                    v.seeds
+                )
             })
             .collect();
-        writeln!(
-            out,
-            "  {} (≤ {} %): {}",
-            t.label,
-            t.bound_pct,
-            cells.join("; ")
-        )?;
+        writeln!(out, "  {} ({bound}): {}", t.label, cells.join("; "))?;
     }
-    let cost: Vec<String> = fastest_steps(report)
+    let cost: Vec<String> = fastest_steps(&reports[0])
         .iter()
         .map(|(v, ns)| format!("{} {ns:.0} ns", v.name()))
         .collect();
     writeln!(
         out,
-        "  fastest step cost in this run (20 states, includes the Box<dyn> call): {}",
+        "  fastest step cost in this run (20 states, includes the Box<dyn> call and the guard): {}",
         cost.join(", ")
     )?;
     Ok(())

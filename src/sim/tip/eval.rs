@@ -1,12 +1,15 @@
 //! The tip-deflection evaluation: one case = truth run + filter run + scores
 //! (SCIENCE §10 conditions by default), the filter [`Variant`]s the matrix compares, the
-//! matrix itself ([`run_matrix`]) and the SCIENCE §10 target check ([`check_targets`]).
+//! matrix itself ([`super::matrix::run_matrix`]) and its targets ([`super::targets`]).
 //! No clocks are read here: a caller that wants step timings passes a clock in.
 
 use serde::Serialize;
 
 use super::{ExcitationKind, Hold, SimError, TipSimConfig, TruthRecord, simulate};
-use crate::kalman::metrics::{Scores, dynamic_band, nrmse_pct, peak_error_pct};
+use crate::kalman::metrics::{
+    EventStats, Scores, band_trim, coverage_2sigma_pct, dynamic_band, event_peak_errors, nrmse_pct,
+    peak_error_pct,
+};
 use crate::kalman::{FilterKind, FilterModel, KalmanError, TipFilterConfig, build_from_model};
 use crate::model::{Mismatch, Preset};
 
@@ -127,8 +130,17 @@ impl Case {
 /// Result of one case.
 #[derive(Debug, Clone)]
 pub struct CaseResult {
-    /// Dynamic-band scores (zero-phase 4th-order Butterworth high-pass at f1/3 on both).
+    /// Dynamic-band scores (zero-phase 4th-order Butterworth high-pass at f1/3 on both),
+    /// over the record without `trim` samples at each end.
     pub band: Scores,
+    /// Samples left out at each end of the band scores (3/f_c, [`band_trim`]).
+    pub trim: usize,
+    /// Per-event band peak errors of an impulse chain (events wholly inside the trimmed
+    /// record); `None` for other excitations.
+    pub events: Option<EventStats>,
+    /// Share of samples with |raw error| ≤ 2σ (the filter's own σ), %, over the trimmed
+    /// record.
+    pub coverage_pct: f64,
     /// Raw scores.
     pub raw: Scores,
     /// The high-pass cut-off used, Hz.
@@ -175,32 +187,69 @@ pub fn prepare(case: &Case) -> Result<Prepared, EvalError> {
     })
 }
 
-/// Scores an estimate of a prepared case.
+/// The impulse windows of a force record: each from the sample where a pulse starts to the
+/// next pulse's start (the last to the end), kept only when inside `[lo, hi)`.
+#[must_use]
+pub fn event_windows(force_n: &[f64], lo: usize, hi: usize) -> Vec<(usize, usize)> {
+    let starts: Vec<usize> = (0..force_n.len())
+        .filter(|&i| force_n[i] != 0.0 && (i == 0 || force_n[i - 1] == 0.0))
+        .collect();
+    starts
+        .iter()
+        .enumerate()
+        .map(|(k, &a)| (a, starts.get(k + 1).copied().unwrap_or(force_n.len())))
+        .filter(|&(a, b)| a >= lo && b <= hi)
+        .collect()
+}
+
+/// Scores an estimate (deflection and σ per sample) of a prepared case: the band scores over
+/// the record without 3/f_c at each end, the per-event peaks of an impulse chain, raw scores,
+/// 2σ coverage.
 ///
 /// # Errors
 /// A band cut-off the sample rate cannot represent.
-pub fn score(p: &Prepared, estimate_m: Vec<f64>, sigma_m: f64) -> Result<CaseResult, EvalError> {
+pub fn score(p: &Prepared, estimate_m: Vec<f64>, sigma_m: &[f64]) -> Result<CaseResult, EvalError> {
     let rate_hz = p.filter_config.rate_hz;
     let band_cutoff_hz = p.model.freq_hz[0] / 3.0;
-    let (tb, eb) = dynamic_band(&p.truth.deflection_m, &estimate_m, rate_hz, band_cutoff_hz)?;
+    let truth = &p.truth.deflection_m;
+    let (tb, eb) = dynamic_band(truth, &estimate_m, rate_hz, band_cutoff_hz)?;
+    let n = tb.len();
+    let trim = band_trim(rate_hz, band_cutoff_hz).min(n / 4);
+    let (lo, hi) = (trim, n - trim);
+    let impulses = p.truth.force_n.len() == n && is_impulse_chain(&p.truth.force_n);
+    let events = if impulses {
+        let windows = event_windows(&p.truth.force_n, lo, hi);
+        EventStats::of(&event_peak_errors(&tb, &eb, &windows))
+    } else {
+        None
+    };
     Ok(CaseResult {
         band: Scores {
-            peak_pct: peak_error_pct(&tb, &eb),
-            nrmse_pct: nrmse_pct(&tb, &eb),
+            peak_pct: peak_error_pct(&tb[lo..hi], &eb[lo..hi]),
+            nrmse_pct: nrmse_pct(&tb[lo..hi], &eb[lo..hi]),
         },
+        trim,
+        events,
+        coverage_pct: coverage_2sigma_pct(&truth[lo..hi], &estimate_m[lo..hi], &sigma_m[lo..hi]),
         raw: Scores {
-            peak_pct: peak_error_pct(&p.truth.deflection_m, &estimate_m),
-            nrmse_pct: nrmse_pct(&p.truth.deflection_m, &estimate_m),
+            peak_pct: peak_error_pct(truth, &estimate_m),
+            nrmse_pct: nrmse_pct(truth, &estimate_m),
         },
         band_cutoff_hz,
         truth_band_m: tb,
         estimate_band_m: eb,
-        truth_m: p.truth.deflection_m.clone(),
+        truth_m: truth.clone(),
         estimate_m,
-        sigma_m,
+        sigma_m: sigma_m.last().copied().unwrap_or(0.0),
         t_s: p.truth.t_s.clone(),
         sigma_v_mps2: p.truth.sigma_v_mps2,
     })
+}
+
+/// Whether a force record is a chain of separate pulses (zero between them).
+fn is_impulse_chain(force_n: &[f64]) -> bool {
+    let zeros = force_n.iter().filter(|f| **f == 0.0).count();
+    zeros * 2 > force_n.len()
 }
 
 /// Runs one case: truth, filter, scores.
@@ -225,15 +274,15 @@ pub fn run_prepared(
     let fc: TipFilterConfig = case.filter_config(p.truth.sigma_v_mps2);
     let mut filter = build_from_model(&fc, &p.model)?;
     let mut est = Vec::with_capacity(p.truth.accel_mps2.len());
-    let mut sigma = 0.0;
+    let mut sigma = Vec::with_capacity(p.truth.accel_mps2.len());
     let start = clock_ns();
     for &y in &p.truth.accel_mps2 {
         let e = filter.step(y)?;
         est.push(e.deflection_m);
-        sigma = e.sigma_m;
+        sigma.push(e.sigma_m);
     }
     let ns = clock_ns().saturating_sub(start) as f64 / p.truth.accel_mps2.len().max(1) as f64;
-    Ok((score(p, est, sigma)?, ns))
+    Ok((score(p, est, &sigma)?, ns))
 }
 
 /// A filter as evaluated: the family plus its drift-control setting.

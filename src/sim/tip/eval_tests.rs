@@ -1,102 +1,183 @@
-//! SCIENCE §10 accuracy targets under its conditions (blade tip/tip, 1 kHz, 40 s, 5 % noise;
-//! mismatched truth = 20 elements, E +1 %, continuous (FOH, 10 sub-steps) force). Scores are
-//! in the dynamic band (zero-phase 4th-order Butterworth high-pass at f1/3 on truth and
-//! estimate). "gdm" here is the offline inverse (no causal high-pass), as SCIENCE §4 scored it.
+//! The issue-15 accuracy targets ([`crate::sim::tip::targets::TARGETS`]) under SCIENCE §10
+//! conditions (blade tip/tip, 1 kHz, 40 s, 5 % noise; mismatched truth = 20 elements, E +1 %,
+//! continuous (FOH, 10 sub-steps) force), over seeds 1–8: band scores without 3/f_c at each
+//! end, impulse peaks per event, 2σ coverage of the filter's own σ. A target counts as met
+//! only in ≥ 7 of the 8 seeds.
 //!
-//! Where a filter misses a target the test bounds the achieved number from one side instead
-//! (a regression bound: getting worse fails, an improvement never does), and says so; no
+//! One-sided: a target met must stay met; a target missed is bounded as achieved (a
+//! regression bound on the mean's distance to the bound, and the seeds that met it may not
+//! fall), so getting worse fails and an improvement never does. The table below is what
+//! `hubwatch eval tip --quick --seeds 1-8` prints (docs/accuracy.md explains the misses); no
 //! target was widened.
 
+use std::sync::OnceLock;
+
 use super::*;
+use crate::sim::tip::matrix::{MatrixReport, MatrixSpec, run_seeds};
+use crate::sim::tip::targets::check_targets;
 
-fn scores(excitation: ExcitationKind, filter: FilterKind, matched: bool) -> Scores {
-    let mut case = Case::science(excitation, filter, matched);
-    if filter == FilterKind::Gdm {
-        case.hp_cutoff_hz = Some(0.0);
+fn reports() -> &'static [MatrixReport] {
+    static REPORTS: OnceLock<Vec<MatrixReport>> = OnceLock::new();
+    REPORTS.get_or_init(|| {
+        let spec = MatrixSpec {
+            quick: true,
+            seed: 1,
+            truth_hold: Hold::Foh,
+            truth_oversample: 10,
+            keep_traces: false,
+        };
+        let seeds: Vec<u64> = (1..=8).collect();
+        run_seeds(&spec, &seeds, &|| 0).unwrap()
+    })
+}
+
+/// (target label, filter, seeds of 8 that met it, the mean's distance to the bound in points).
+const ACHIEVED: &[(&str, Variant, usize, f64)] = &[
+    ("chirp peak, matched", Variant::Sskf, 8, 0.0),
+    ("chirp peak, matched", Variant::Gdm, 8, 0.0),
+    ("chirp peak, matched", Variant::GdmOffline, 8, 0.0),
+    ("chirp peak, matched", Variant::DmAkf, 8, 0.0),
+    ("chirp peak, mismatched", Variant::Sskf, 2, 0.19),
+    ("chirp peak, mismatched", Variant::Gdm, 4, 0.09),
+    ("chirp peak, mismatched", Variant::GdmOffline, 3, 0.15),
+    ("chirp peak, mismatched", Variant::DmAkf, 3, 0.16),
+    ("impulse event median peak, matched", Variant::Sskf, 0, 3.17),
+    ("impulse event median peak, matched", Variant::Gdm, 4, 0.30),
+    (
+        "impulse event median peak, matched",
+        Variant::GdmOffline,
+        7,
+        0.0,
+    ),
+    ("impulse event median peak, matched", Variant::DmAkf, 7, 0.0),
+    (
+        "impulse event median peak, mismatched",
+        Variant::Sskf,
+        0,
+        4.06,
+    ),
+    (
+        "impulse event median peak, mismatched",
+        Variant::Gdm,
+        3,
+        0.18,
+    ),
+    (
+        "impulse event median peak, mismatched",
+        Variant::GdmOffline,
+        5,
+        0.0,
+    ),
+    (
+        "impulse event median peak, mismatched",
+        Variant::DmAkf,
+        4,
+        0.0,
+    ),
+    ("chirp NRMSE, matched", Variant::Sskf, 0, 8.59),
+    ("chirp NRMSE, matched", Variant::Gdm, 0, 11.65),
+    ("chirp NRMSE, matched", Variant::GdmOffline, 2, 0.11),
+    ("chirp NRMSE, matched", Variant::DmAkf, 0, 0.50),
+    ("chirp NRMSE, mismatched", Variant::Sskf, 0, 11.59),
+    ("chirp NRMSE, mismatched", Variant::Gdm, 0, 11.77),
+    ("chirp NRMSE, mismatched", Variant::GdmOffline, 0, 3.21),
+    ("chirp NRMSE, mismatched", Variant::DmAkf, 0, 3.46),
+    ("impulse NRMSE, matched", Variant::Sskf, 0, 7.79),
+    ("impulse NRMSE, matched", Variant::Gdm, 0, 11.90),
+    ("impulse NRMSE, matched", Variant::GdmOffline, 0, 0.99),
+    ("impulse NRMSE, matched", Variant::DmAkf, 0, 1.27),
+    ("impulse NRMSE, mismatched", Variant::Sskf, 0, 10.93),
+    ("impulse NRMSE, mismatched", Variant::Gdm, 0, 12.00),
+    ("impulse NRMSE, mismatched", Variant::GdmOffline, 0, 3.30),
+    ("impulse NRMSE, mismatched", Variant::DmAkf, 0, 3.54),
+    ("chirp 2σ coverage, mismatched", Variant::Sskf, 0, 9.16),
+    ("chirp 2σ coverage, mismatched", Variant::Gdm, 0, 12.39),
+    (
+        "chirp 2σ coverage, mismatched",
+        Variant::GdmOffline,
+        0,
+        3.00,
+    ),
+    ("chirp 2σ coverage, mismatched", Variant::DmAkf, 0, 3.00),
+    ("impulse 2σ coverage, mismatched", Variant::Sskf, 8, 0.0),
+    ("impulse 2σ coverage, mismatched", Variant::Gdm, 0, 25.67),
+    (
+        "impulse 2σ coverage, mismatched",
+        Variant::GdmOffline,
+        0,
+        3.00,
+    ),
+    ("impulse 2σ coverage, mismatched", Variant::DmAkf, 0, 3.00),
+];
+
+#[test]
+fn targets_hold_as_achieved_over_seeds_one_to_eight() {
+    let checks = check_targets(reports());
+    let mut seen = 0;
+    for check in &checks {
+        for v in &check.cells {
+            let Some(&(_, _, k, short)) = ACHIEVED
+                .iter()
+                .find(|a| a.0 == check.target.label && a.1 == v.variant)
+            else {
+                panic!(
+                    "{} / {}: not in the table",
+                    check.target.label,
+                    v.variant.name()
+                );
+            };
+            seen += 1;
+            let what = format!("{} / {}", check.target.label, v.variant.name());
+            assert_eq!(v.seeds, 8, "{what}");
+            if k >= 7 {
+                assert!(v.met(), "{what}: met in {}/8 only", v.met_in);
+            }
+            assert!(v.met_in >= k, "{what}: met in {}/8, was {k}/8", v.met_in);
+            let got = check.target.shortfall(v.stat.mean);
+            // 0.05 points absorbs the two printed decimals of the table; any real regression is larger.
+            assert!(
+                got <= short + 0.05,
+                "{what}: off by {got:.3} points, was {short}"
+            );
+        }
     }
-    run(&case).unwrap().band
-}
-
-/// A regression bound on a number that misses its target: |got| may not exceed the achieved
-/// |value| by more than 0.05 points. The run is seeded and deterministic, so the slack only
-/// absorbs libm round-off across platforms (≤ 1e-3 points seen); any real regression is
-/// larger. Smaller |got| (an improvement) always passes.
-fn assert_no_worse(got: f64, achieved: f64, what: &str) {
-    assert!(
-        got.abs() <= achieved.abs() + 0.05,
-        "{what}: {got:.3} is worse than the achieved {achieved}"
-    );
+    assert_eq!(seen, ACHIEVED.len());
 }
 
 #[test]
-fn chirp_peak_error_is_within_one_percent() {
-    for (filter, matched) in [
-        (FilterKind::Sskf, true),
-        (FilterKind::Sskf, false),
-        (FilterKind::Gdm, true),
-    ] {
-        let s = scores(ExcitationKind::Chirp, filter, matched);
-        assert!(
-            s.peak_pct.abs() <= 1.0,
-            "{filter} matched={matched}: {:.3} %",
-            s.peak_pct
-        );
+fn event_windows_run_from_pulse_to_pulse_inside_the_trimmed_record() {
+    // Pulses start at 2, 10 and 30 (each 3 samples long); record of 40, trimmed to [5, 38).
+    let mut force = vec![0.0; 40];
+    for start in [2, 10, 30] {
+        for f in &mut force[start..start + 3] {
+            *f = 1.0;
+        }
     }
-    // Misses by 0.01 points: GDM, mismatched chirp peak −1.01 % (SCIENCE §4 saw −0.77 %).
-    let s = scores(ExcitationKind::Chirp, FilterKind::Gdm, false);
-    assert_no_worse(s.peak_pct, -1.01, "gdm mismatched chirp peak");
-}
-
-#[test]
-fn chirp_nrmse_meets_the_targets_with_gdm() {
-    let m = scores(ExcitationKind::Chirp, FilterKind::Gdm, true);
-    let x = scores(ExcitationKind::Chirp, FilterKind::Gdm, false);
-    assert!(m.nrmse_pct <= 4.0, "matched {:.3}", m.nrmse_pct);
-    assert!(x.nrmse_pct <= 9.0, "mismatched {:.3}", x.nrmse_pct);
-}
-
-#[test]
-fn impulse_chain_peak_and_nrmse_with_gdm() {
-    let m = scores(ExcitationKind::Impulses, FilterKind::Gdm, true);
-    let x = scores(ExcitationKind::Impulses, FilterKind::Gdm, false);
-    assert!(m.peak_pct.abs() <= 1.0, "matched peak {:.3}", m.peak_pct);
-    assert!(x.peak_pct.abs() <= 4.0, "mismatched peak {:.3}", x.peak_pct);
-    assert!(x.nrmse_pct <= 9.0, "mismatched nrmse {:.3}", x.nrmse_pct);
-    // Misses: matched NRMSE 4.42 % against ≤ 4 % (seeds 1–6 gave 3.35–4.75 %; SCIENCE saw 3.7 %).
-    assert_no_worse(m.nrmse_pct, 4.42, "gdm matched impulse nrmse");
-}
-
-#[test]
-fn sskf_impulse_chain_scores_as_achieved() {
-    // The drift-free SSKF treats the force as white noise and under-reads impulses
-    // (SCIENCE §4: −3 … −10 %). Mismatched peak meets ≤ 4 %; the others miss and are bounded as achieved.
-    let m = scores(ExcitationKind::Impulses, FilterKind::Sskf, true);
-    let x = scores(ExcitationKind::Impulses, FilterKind::Sskf, false);
-    assert!(x.peak_pct.abs() <= 4.0, "mismatched peak {:.3}", x.peak_pct);
-    assert_no_worse(m.peak_pct, -5.26, "sskf matched impulse peak");
-    assert_no_worse(m.nrmse_pct, 11.84, "sskf matched impulse nrmse");
-    assert_no_worse(x.nrmse_pct, 16.45, "sskf mismatched impulse nrmse");
-}
-
-#[test]
-fn dm_akf_meets_the_targets_in_real_time_except_two() {
-    // The causal DM-AKF (no high-pass, drift held by the dummy displacement measurement,
-    // default input_walk_n = 3 N, dummy_sigma_m = 0.1 m, not tuned to these runs).
-    let chirp_m = scores(ExcitationKind::Chirp, FilterKind::DmAkf, true);
-    let chirp_x = scores(ExcitationKind::Chirp, FilterKind::DmAkf, false);
-    let imp_m = scores(ExcitationKind::Impulses, FilterKind::DmAkf, true);
-    let imp_x = scores(ExcitationKind::Impulses, FilterKind::DmAkf, false);
-    assert!(
-        chirp_m.peak_pct.abs() <= 1.0 && chirp_m.nrmse_pct <= 4.0,
-        "{chirp_m:?}"
+    assert_eq!(
+        event_windows(&force, 0, 40),
+        vec![(2, 10), (10, 30), (30, 40)]
     );
-    assert!(chirp_x.nrmse_pct <= 9.0, "{chirp_x:?}");
-    assert!(imp_m.peak_pct.abs() <= 1.0, "{imp_m:?}");
-    assert!(
-        imp_x.peak_pct.abs() <= 4.0 && imp_x.nrmse_pct <= 9.0,
-        "{imp_x:?}"
-    );
-    // Misses: mismatched chirp peak −1.02 % (≤ 1 %) and matched impulse NRMSE 4.66 % (≤ 4 %).
-    assert_no_worse(chirp_x.peak_pct, -1.02, "dm-akf mismatched chirp peak");
-    assert_no_worse(imp_m.nrmse_pct, 4.66, "dm-akf matched impulse nrmse");
+    assert_eq!(event_windows(&force, 5, 38), vec![(10, 30)]);
+}
+
+#[test]
+fn band_scores_leave_out_three_time_constants_at_each_end() {
+    let r = run(&Case::science(
+        ExcitationKind::Impulses,
+        FilterKind::Sskf,
+        true,
+    ))
+    .unwrap();
+    // f1/3 ≈ 1.97 Hz at 1 kHz: 3/f_c ≈ 1.5 s = 1523 samples each end.
+    let expected = (3.0 * 1000.0 / r.band_cutoff_hz).ceil() as usize;
+    assert_eq!(r.trim, expected);
+    assert!((1400..1700).contains(&r.trim), "{}", r.trim);
+    // The band scores are the untrimmed formulas on the middle of the record.
+    let (lo, hi) = (r.trim, r.truth_band_m.len() - r.trim);
+    let peak =
+        crate::kalman::metrics::peak_error_pct(&r.truth_band_m[lo..hi], &r.estimate_band_m[lo..hi]);
+    assert_eq!(r.band.peak_pct, peak);
+    let events = r.events.unwrap();
+    // 40 s of pulses 1–2 s apart, less 2 × 1.5 s: 18–37 events wholly inside.
+    assert!((18..=37).contains(&events.n), "{events:?}");
 }

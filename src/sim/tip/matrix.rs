@@ -1,13 +1,15 @@
 //! The tip evaluation matrix: presets × excitations × noise levels × matched/mismatched truth
-//! × filter variants, each cell one seeded truth run scored in the dynamic band and raw, plus
-//! the SCIENCE §10 target check over it. Returns report structs; printing is the caller's.
+//! × filter variants, each cell one seeded truth run scored in the dynamic band (trimmed ends,
+//! per-event peaks), raw, and by 2σ coverage; [`run_seeds`] runs it over several seeds in
+//! parallel. The targets are [`super::targets`]. Returns report structs; printing is the
+//! caller's.
 
 use serde::Serialize;
 
 use super::ExcitationKind;
 use super::Hold;
 use super::eval::{Case, CaseResult, EvalError, Variant, prepare, run_prepared};
-use crate::kalman::metrics::Scores;
+use crate::kalman::metrics::{EventStats, Scores};
 use crate::kalman::{FilterKind, KalmanError, TipFilterConfig, build};
 use crate::model::Preset;
 
@@ -45,6 +47,10 @@ pub struct MatrixRow {
     /// Raw scores.
     #[serde(skip)]
     pub raw: Scores,
+    /// Per-event band peak errors (impulse chains).
+    pub events: Option<EventStats>,
+    /// 2σ coverage of the raw error, %.
+    pub coverage_pct: f64,
     /// Filter loop cost, ns per step (0 without a clock).
     pub step_ns: f64,
 }
@@ -135,7 +141,7 @@ fn axes(
 /// Truth, model or filter failures of any cell.
 pub fn run_matrix(
     spec: &MatrixSpec,
-    clock_ns: &dyn Fn() -> u64,
+    clock_ns: &(dyn Fn() -> u64 + Sync),
 ) -> Result<MatrixReport, EvalError> {
     let (presets, excitations, variants, noises) = axes(spec.quick);
     let mut rows = Vec::new();
@@ -166,6 +172,8 @@ pub fn run_matrix(
                             noise_pct,
                             band: result.band,
                             raw: result.raw,
+                            events: result.events,
+                            coverage_pct: result.coverage_pct,
                             step_ns,
                         });
                         if figure && spec.keep_traces {
@@ -190,156 +198,6 @@ pub fn run_matrix(
     })
 }
 
-/// Which score a target bounds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum Metric {
-    /// |band peak error| ≤ bound.
-    Peak,
-    /// Band NRMSE ≤ bound.
-    Nrmse,
-}
-
-/// One SCIENCE §10 accuracy target (blade-1m-tip, 5 % noise, dynamic band).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Target {
-    /// Label as printed.
-    pub label: &'static str,
-    /// Excitation of the cell.
-    pub excitation: ExcitationKind,
-    /// Matched or mismatched truth.
-    pub matched: bool,
-    /// The bounded score.
-    pub metric: Metric,
-    /// Bound, %.
-    pub bound_pct: f64,
-}
-
-impl Target {
-    /// The score this target bounds, and whether it meets the bound.
-    #[must_use]
-    pub fn judge(&self, band: &Scores) -> (f64, bool) {
-        match self.metric {
-            Metric::Peak => (band.peak_pct, band.peak_pct.abs() <= self.bound_pct),
-            Metric::Nrmse => (band.nrmse_pct, band.nrmse_pct <= self.bound_pct),
-        }
-    }
-}
-
-/// SCIENCE §10's tip targets, in report order.
-pub const SCIENCE_TARGETS: [Target; 8] = [
-    target(
-        "chirp peak, matched",
-        ExcitationKind::Chirp,
-        true,
-        Metric::Peak,
-        1.0,
-    ),
-    target(
-        "chirp peak, mismatched",
-        ExcitationKind::Chirp,
-        false,
-        Metric::Peak,
-        1.0,
-    ),
-    target(
-        "impulse peak, matched",
-        ExcitationKind::Impulses,
-        true,
-        Metric::Peak,
-        1.0,
-    ),
-    target(
-        "impulse peak, mismatched",
-        ExcitationKind::Impulses,
-        false,
-        Metric::Peak,
-        4.0,
-    ),
-    target(
-        "impulse NRMSE, matched",
-        ExcitationKind::Impulses,
-        true,
-        Metric::Nrmse,
-        4.0,
-    ),
-    target(
-        "impulse NRMSE, mismatched",
-        ExcitationKind::Impulses,
-        false,
-        Metric::Nrmse,
-        9.0,
-    ),
-    target(
-        "chirp NRMSE, matched",
-        ExcitationKind::Chirp,
-        true,
-        Metric::Nrmse,
-        4.0,
-    ),
-    target(
-        "chirp NRMSE, mismatched",
-        ExcitationKind::Chirp,
-        false,
-        Metric::Nrmse,
-        9.0,
-    ),
-];
-
-const fn target(
-    label: &'static str,
-    excitation: ExcitationKind,
-    matched: bool,
-    metric: Metric,
-    bound_pct: f64,
-) -> Target {
-    Target {
-        label,
-        excitation,
-        matched,
-        metric,
-        bound_pct,
-    }
-}
-
-/// The variants a target check reports (the offline TVKF equals the SSKF).
-pub const TARGET_VARIANTS: [Variant; 4] = [
-    Variant::Sskf,
-    Variant::Gdm,
-    Variant::GdmOffline,
-    Variant::DmAkf,
-];
-
-/// One target judged for each variant that ran: (variant, score %, met).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TargetCheck {
-    /// The target.
-    pub target: Target,
-    /// Per variant: the score and whether it meets the bound.
-    pub cells: Vec<(Variant, f64, bool)>,
-}
-
-/// Judges [`SCIENCE_TARGETS`] on a matrix.
-#[must_use]
-pub fn check_targets(report: &MatrixReport) -> Vec<TargetCheck> {
-    SCIENCE_TARGETS
-        .iter()
-        .map(|t| TargetCheck {
-            target: *t,
-            cells: TARGET_VARIANTS
-                .iter()
-                .filter_map(|&v| {
-                    report
-                        .find(Preset::Blade1mTip, t.excitation, v, t.matched, 5.0)
-                        .map(|r| {
-                            let (x, ok) = t.judge(&r.band);
-                            (v, x, ok)
-                        })
-                })
-                .collect(),
-        })
-        .collect()
-}
-
 /// The fastest step per variant over the matrix (sskf, tvkf, gdm, dm-akf), ns.
 #[must_use]
 pub fn fastest_steps(report: &MatrixReport) -> Vec<(Variant, f64)> {
@@ -355,4 +213,42 @@ pub fn fastest_steps(report: &MatrixReport) -> Vec<(Variant, f64)> {
                 .map(|ns| (v, ns))
         })
         .collect()
+}
+
+/// The matrix once per seed, in parallel (one thread per seed, at most the machine's
+/// parallelism at a time); the reports in seed order. `spec.seed` is replaced by each seed;
+/// traces are kept for the first seed only.
+///
+/// # Errors
+/// The first failure of any seed.
+pub fn run_seeds(
+    spec: &MatrixSpec,
+    seeds: &[u64],
+    clock_ns: &(dyn Fn() -> u64 + Sync),
+) -> Result<Vec<MatrixReport>, EvalError> {
+    let workers = std::thread::available_parallelism().map_or(1, usize::from);
+    let mut reports = Vec::with_capacity(seeds.len());
+    for chunk in seeds.chunks(workers.max(1)) {
+        let results: Vec<Result<MatrixReport, EvalError>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = chunk
+                .iter()
+                .map(|&seed| {
+                    let spec = MatrixSpec {
+                        seed,
+                        keep_traces: spec.keep_traces && seed == seeds[0],
+                        ..*spec
+                    };
+                    scope.spawn(move || run_matrix(&spec, clock_ns))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        for r in results {
+            reports.push(r?);
+        }
+    }
+    Ok(reports)
 }

@@ -35,6 +35,7 @@ pub mod eval;
 mod force;
 pub mod matrix;
 pub mod sensitivity;
+pub mod targets;
 
 pub use config::{ExcitationKind, Hold, SimError, TipSimConfig};
 
