@@ -71,17 +71,33 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> TipCsvError + '_ {
     }
 }
 
-/// The comment line that opens a truth CSV: what generated it, from which parameters.
+/// The comment line that opens a truth CSV: what generated it, from which parameters (truth
+/// mesh, mismatch, force hold and oversampling included, so a run can be repeated).
 #[must_use]
 pub fn truth_comment(config: &TipSimConfig, rec: &TruthRecord) -> String {
+    let m = &config.mismatch;
+    let elements = config
+        .truth_elements
+        .map_or_else(|| "preset".to_string(), |n| n.to_string());
     format!(
-        "# hubwatch simulate tip: preset={} excitation={} rate_hz={} seed={} channel={} sigma_v_mps2={:e}",
+        "# hubwatch simulate tip: preset={} excitation={} rate_hz={} seed={} channel={} sigma_v_mps2={:e} \
+         truth_elements={elements} mismatch_e_pct={} mismatch_mass_pct={} mismatch_damping_pct={} \
+         mismatch_accel_pos_pct={} hold={} oversample={}",
         config.preset,
         config.excitation,
         config.rate_hz,
         config.seed,
         config.channel,
-        rec.sigma_v_mps2
+        rec.sigma_v_mps2,
+        m.e_pct,
+        m.mass_pct,
+        m.damping_pct,
+        m.accel_pos_pct,
+        match config.hold {
+            crate::sim::tip::Hold::Zoh => "zoh",
+            crate::sim::tip::Hold::Foh => "foh",
+        },
+        config.oversample
     )
 }
 
@@ -251,6 +267,43 @@ fn itoa(mut v: u32, buf: &mut [u8; 10]) -> &str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_truth_comment_records_mesh_mismatch_hold_and_oversampling() {
+        let config = TipSimConfig {
+            truth_elements: Some(20),
+            mismatch: crate::model::Mismatch {
+                e_pct: 1.0,
+                mass_pct: -2.0,
+                ..Default::default()
+            },
+            hold: crate::sim::tip::Hold::Foh,
+            oversample: 10,
+            ..TipSimConfig::default()
+        };
+        let rec = TruthRecord {
+            sigma_v_mps2: 0.5,
+            ..Default::default()
+        };
+        let line = truth_comment(&config, &rec);
+        for part in [
+            "truth_elements=20",
+            "mismatch_e_pct=1 ",
+            "mismatch_mass_pct=-2 ",
+            "mismatch_damping_pct=0 ",
+            "mismatch_accel_pos_pct=0 ",
+            "hold=foh",
+            "oversample=10",
+            "sigma_v_mps2=5e-1",
+        ] {
+            assert!(line.contains(part), "{part:?} not in {line}");
+        }
+        let plain = truth_comment(&TipSimConfig::default(), &rec);
+        assert!(
+            plain.contains("truth_elements=preset") && plain.contains("hold=zoh"),
+            "{plain}"
+        );
+    }
 
     fn temp(name: &str) -> PathBuf {
         std::env::temp_dir().join(format!("hubwatch-tipcsv-{}-{name}", std::process::id()))

@@ -17,6 +17,10 @@ use crate::model::analytic::analytic_freq_hz;
 pub struct ModelReport {
     /// Preset name.
     pub preset: String,
+    /// The physical model the matrices come from (after `n_elements` and `calibrate_f1_hz`):
+    /// length, section, E, density, element count, force, sensor and read-out positions,
+    /// damping; or the 2-DOF masses, springs and dampers.
+    pub physical: crate::model::ModelSpec,
     /// Sample rate, Hz.
     pub rate_hz: f64,
     /// State count.
@@ -89,6 +93,7 @@ impl ModelReport {
             max_zero_radius: gdm::max_zero_radius(&model).ok(),
             dare_iterations: sol.iterations,
             analytic_freq_hz: analytic_freq_hz(&spec),
+            physical: spec,
         })
     }
 }

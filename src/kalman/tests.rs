@@ -288,3 +288,30 @@ fn event_stats_are_the_median_p90_and_worst_of_the_events() {
     let c = coverage_2sigma_pct(&[0.0; 4], &[0.0, 1.0, 2.0, 3.0], &[1.0; 4]);
     assert!((c - 75.0).abs() < 1e-12, "{c}");
 }
+
+#[test]
+fn the_model_report_carries_the_physical_parameters() {
+    let config = TipFilterConfig {
+        n_elements: Some(7),
+        ..blade_config(FilterKind::Sskf)
+    };
+    let report = super::report::ModelReport::new(&config).unwrap();
+    let json = serde_json::to_value(&report).unwrap();
+    let p = &json["physical"];
+    assert_eq!(p["family"], "beam");
+    assert_eq!(p["n_elements"], 7);
+    // blade-1m-tip: a 1 m blade, force and accelerometer at the tip.
+    assert_eq!(p["length_m"], 1.0);
+    assert_eq!(p["force_x_m"], 1.0);
+    assert_eq!(p["accel_x_m"], 1.0);
+    for key in [
+        "e_pa",
+        "rho_kgpm3",
+        "width_m",
+        "thickness_m",
+        "zeta",
+        "deflection_x_m",
+    ] {
+        assert!(p[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {p}");
+    }
+}

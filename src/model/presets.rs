@@ -120,7 +120,7 @@ impl FromStr for Preset {
 }
 
 /// A cantilever with a rectangular section (optionally linearly tapered in thickness).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BeamSpec {
     /// Free length, m.
     pub length_m: f64,
@@ -148,7 +148,7 @@ pub struct BeamSpec {
 
 /// The 2-DOF chain ground–(k1, c1)–m1–(k2, c2)–m2, force on m2, accelerometer on m2,
 /// deflection read at m1 (the paper's "displacement of the first mass").
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TwoDofSpec {
     /// Mass 1, kg.
     pub m1_kg: f64,
@@ -164,8 +164,9 @@ pub struct TwoDofSpec {
     pub c2_nspm: f64,
 }
 
-/// Either model family.
-#[derive(Debug, Clone, PartialEq)]
+/// Either model family (in JSON: `"family": "beam"` or `"two_dof"` beside the parameters).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "family", rename_all = "snake_case")]
 pub enum ModelSpec {
     /// A finite-element cantilever.
     Beam(BeamSpec),
