@@ -296,9 +296,11 @@ fn a_killed_publisher_makes_consumers_report_stale_then_recover() {
 fn a_stalled_classifier_never_blocks_the_publisher_and_counts_its_drops_exactly() {
     let _g = serial();
     let p = TestPrefix::new();
-    // Sweeps every 0.1 s per bolt: a 2 s stop overruns the 8-sweep buffer of every bolt.
+    // Sweeps every 0.1 s per bolt: a 2 s stop overruns the 8-sweep buffer of every bolt. The
+    // stop may last longer on a loaded machine; the hang limit is raised so that the launcher
+    // does not restart the stopped classifier (that is tested in launcher_faults.rs).
     let cfg = format!(
-        "{}\n[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n",
+        "{}\n[supervisor]\nhung_after_s = 600.0\n[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n",
         FAST_SCENARIO.replace("sweep_period_s = 0.3", "sweep_period_s = 0.1")
     );
     let s = scratch(&p, &cfg);
