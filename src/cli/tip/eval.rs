@@ -30,7 +30,7 @@ pub struct EvalTipArgs {
     pub quick: bool,
     /// RNG seeds of the truth runs: one (`3`), a range (`1-8`) or a list (`1,4,9`). Each cell
     /// is printed as mean ± spread over them, each target as met in k/n (met: k ≥ 7/8 n).
-    #[arg(long, default_value = "1", value_parser = parse_seeds)]
+    #[arg(long, alias = "seed", default_value = "1", value_parser = parse_seeds)]
     pub seeds: Seeds,
     /// Force interpolation of the mismatched truth: foh (continuous) or zoh (staircase).
     #[arg(long, default_value = "foh")]
@@ -44,7 +44,11 @@ pub struct EvalTipArgs {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Seeds(pub Vec<u64>);
 
-fn parse_seeds(s: &str) -> Result<Seeds, String> {
+/// Parses `--seeds`: `N`, `A-B` or `N,M,…` (1–64 seeds).
+///
+/// # Errors
+/// A message naming the value and the accepted forms.
+pub fn parse_seeds(s: &str) -> Result<Seeds, String> {
     let bad = || format!("seeds {s:?}: expected N, A-B (A ≤ B, at most 64 seeds) or N,M,…");
     let seeds: Vec<u64> = if let Some((a, b)) = s.split_once('-') {
         let (a, b) = (a.trim().parse::<u64>(), b.trim().parse::<u64>());
@@ -278,4 +282,20 @@ fn write_figures(out: &mut dyn Write, dir: &Path, report: &MatrixReport) -> anyh
     let path = plots::convergence(dir, &ConvergenceTable::blade()?)?;
     writeln!(out, "wrote {}", path.display())?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_parse_as_one_a_range_or_a_list() {
+        assert_eq!(parse_seeds("3"), Ok(Seeds(vec![3])));
+        assert_eq!(parse_seeds("1-8"), Ok(Seeds((1..=8).collect())));
+        assert_eq!(parse_seeds("1, 4,9"), Ok(Seeds(vec![1, 4, 9])));
+        for bad in ["", "8-1", "1-100", "x", "1-", "1,,2"] {
+            let e = parse_seeds(bad).unwrap_err();
+            assert!(e.contains(&format!("{bad:?}")), "{bad}: {e}");
+        }
+    }
 }
