@@ -12,7 +12,7 @@ use clap::Args;
 
 use crate::formats::tip_csv::{EstimateRow, read_accel_csv, write_estimate_csv, write_truth_csv};
 use crate::kalman::{FilterKind, FilterModel, TipFilterConfig, build_from_model, estimate_record};
-use crate::model::{Mismatch, Preset};
+use crate::model::{InputHold, Mismatch, Preset};
 use crate::sim::tip::{ExcitationKind, Hold, TipSimConfig, simulate};
 
 mod eval;
@@ -167,6 +167,10 @@ pub struct EstimateArgs {
     /// DM-AKF dummy zero-deflection measurement σ, m (4–10× the expected peak).
     #[arg(long, default_value_t = 0.1)]
     pub dummy_sigma_m: f64,
+    /// The filter model's input hold: zoh (force held over a sample) or foh (linear between
+    /// samples; GDM always runs zoh).
+    #[arg(long, default_value = "zoh")]
+    pub input_hold: InputHold,
     /// Accelerometer full scale, m/s²: a finite sample beyond it is refused (flags 1).
     #[arg(long, default_value_t = 2000.0)]
     pub full_scale_mps2: f64,
@@ -197,6 +201,7 @@ impl EstimateArgs {
             calibrate_f1_hz: self.calibrate_f1_hz,
             input_walk_n: self.input_walk_n,
             dummy_sigma_m: self.dummy_sigma_m,
+            input_hold: self.input_hold,
             full_scale_mps2: self.full_scale_mps2,
             guard_deflection_m: self.guard_deflection_m,
             ..TipFilterConfig::default()
@@ -217,8 +222,8 @@ impl EstimateArgs {
             })
             .collect();
         let comment = format!(
-            "hubwatch estimate: preset={} filter={} rate_hz={}",
-            self.preset, self.filter, self.rate_hz
+            "hubwatch estimate: preset={} filter={} rate_hz={} input_hold={}",
+            self.preset, self.filter, self.rate_hz, self.input_hold
         );
         write_estimate_csv(&self.out, &comment, &rows)?;
         let n = accel.len().max(1) as f64;
@@ -293,6 +298,7 @@ mod tests {
             calibrate_f1_hz: None,
             input_walk_n: 3.0,
             dummy_sigma_m: 0.1,
+            input_hold: InputHold::Foh,
             full_scale_mps2: 2000.0,
             guard_deflection_m: 10.0,
             input: truth.clone(),

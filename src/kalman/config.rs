@@ -21,6 +21,7 @@ use crate::model::Preset;
 /// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
 /// input_walk_n = 3.0        # DM-AKF force random-walk σ per sample, N
 /// dummy_sigma_m = 0.1       # DM-AKF dummy-deflection σ, m (4–10× the expected peak)
+/// input_hold = "zoh"        # the force between samples: zoh (held) | foh (linear)
 /// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
 /// guard_deflection_m = 10.0 # an estimate beyond this (or non-finite) resets the filter
 /// ```
@@ -53,6 +54,11 @@ pub struct TipFilterConfig {
     /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
     /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
     pub hp_cutoff_hz: Option<f64>,
+    /// How the filter model assumes the force varies between samples: `zoh` (held, the
+    /// default) or `foh` (linearly, in the state ξ = x − Γ₁u, [`crate::model::foh`]). FOH wins
+    /// the mismatched peak cells but loses band NRMSE (docs/accuracy.md), so it is not the
+    /// default.
+    pub input_hold: crate::model::InputHold,
     /// Accelerometer full scale, m/s² (> 0): a finite sample with a larger magnitude is
     /// refused and counted, never fed to the filter. Default 2000 m/s² (≈ 200 g, above most
     /// vibration accelerometers' range); set it to the sensor's datasheet range.
@@ -77,6 +83,7 @@ impl Default for TipFilterConfig {
             input_walk_n: 3.0,
             dummy_sigma_m: 0.1,
             hp_cutoff_hz: None,
+            input_hold: crate::model::InputHold::Zoh,
             full_scale_mps2: 2000.0,
             guard_deflection_m: 10.0,
         }
@@ -84,6 +91,18 @@ impl Default for TipFilterConfig {
 }
 
 impl TipFilterConfig {
+    /// The input hold the filter model is built with: `input_hold`, except that GDM always
+    /// uses ZOH (the FOH model has an invariant zero on the unit circle, |z| = 1, so its
+    /// inversion would not be stable).
+    #[must_use]
+    pub fn effective_hold(&self) -> crate::model::InputHold {
+        if self.filter == FilterKind::Gdm {
+            crate::model::InputHold::Zoh
+        } else {
+            self.input_hold
+        }
+    }
+
     /// Cheap range checks (no model is built), naming the offending key.
     ///
     /// # Errors

@@ -10,12 +10,12 @@ use nalgebra::{DMatrix, DVector};
 
 use super::config::TipFilterConfig;
 use super::filter::KalmanError;
-use crate::model::{ContinuousModel, DiscreteModel, ModelSpec, modes, zoh};
+use crate::model::{ContinuousModel, DiscreteModel, ModelSpec, discretise, modes};
 
 /// Discrete model and noise of one filter design.
 #[derive(Debug, Clone)]
 pub struct FilterModel {
-    /// The ZOH model.
+    /// The discrete model (ZOH, or FOH in the state ξ = x − Γ₁u: same form, B′ and D′).
     pub dm: DiscreteModel,
     /// Q, full process-noise covariance.
     pub q: DMatrix<f64>,
@@ -84,7 +84,7 @@ impl FilterModel {
         let (w1, wmax) = (md.omega_rps[0], md.omega_rps[md.omega_rps.len() - 1]);
         let vel_scale = 1.0 / (w1 * wmax).sqrt();
         let cm = ContinuousModel::from_second_order(&sys)?;
-        let dm = zoh(&cm, config.rate_hz)?;
+        let dm = discretise(&cm, config.rate_hz, config.effective_hold())?;
         let mut fm = Self::from_discrete(
             dm,
             config.sigma_u_n,

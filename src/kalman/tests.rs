@@ -315,3 +315,62 @@ fn the_model_report_carries_the_physical_parameters() {
         assert!(p[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {p}");
     }
 }
+
+#[test]
+fn the_foh_model_lowers_the_feedthrough_and_gdm_stays_zoh() {
+    use crate::model::InputHold;
+    let zoh = FilterModel::new(&blade_config(FilterKind::Sskf)).unwrap();
+    let foh_config = TipFilterConfig {
+        input_hold: InputHold::Foh,
+        ..blade_config(FilterKind::Sskf)
+    };
+    let foh = FilterModel::new(&foh_config).unwrap();
+    assert!((zoh.dm.d - 32.06).abs() < 0.01, "{}", zoh.dm.d);
+    // Second method: Λ = (1/T)∫₀ᵀ e^{Aσ}(T − σ) dσ B by composite Simpson (4000 panels,
+    // e^{Ah} stepped), then D′ = CΛ + D.
+    let spec = super::design::model_spec(&foh_config).unwrap();
+    let cm =
+        crate::model::ContinuousModel::from_second_order(&spec.second_order().unwrap()).unwrap();
+    let (t, panels) = (1e-3, 4000);
+    let h = t / panels as f64;
+    let step = crate::model::expm(&(&cm.a * h)).unwrap();
+    let mut e = nalgebra::DMatrix::identity(cm.n_states(), cm.n_states());
+    let mut lambda = nalgebra::DVector::zeros(cm.n_states());
+    for i in 0..=panels {
+        let w = match i {
+            0 => 1.0,
+            i if i == panels => 1.0,
+            i if i % 2 == 1 => 4.0,
+            _ => 2.0,
+        };
+        let sigma = i as f64 * h;
+        lambda += &e * &cm.b * (w * (t - sigma) / t);
+        e = &step * e;
+    }
+    lambda *= h / 3.0;
+    let d_quad = cm.c.dot(&lambda.transpose()) + cm.d;
+    assert!(
+        (foh.dm.d - d_quad).abs() < 1e-6 * d_quad.abs(),
+        "{} vs {d_quad}",
+        foh.dm.d
+    );
+    // The FOH feedthrough is far below the ZOH one (7.07 here; SCIENCE §2a quotes ≈ 11.9).
+    assert!(foh.dm.d > 0.0 && foh.dm.d < 0.5 * zoh.dm.d, "{}", foh.dm.d);
+    assert_eq!(zoh.dm.a, foh.dm.a);
+    for kind in [FilterKind::Sskf, FilterKind::Tvkf, FilterKind::DmAkf] {
+        let config = TipFilterConfig {
+            filter: kind,
+            ..foh_config.clone()
+        };
+        let mut f = build(&config).unwrap();
+        assert!(f.step(0.5).unwrap().deflection_m.is_finite(), "{kind}");
+    }
+    // GDM inverts the model; the FOH model's invariant zero sits on the unit circle, so GDM
+    // is built on the ZOH model whatever input_hold says.
+    let gdm = TipFilterConfig {
+        filter: FilterKind::Gdm,
+        ..foh_config
+    };
+    assert_eq!(gdm.effective_hold(), InputHold::Zoh);
+    assert!(build(&gdm).is_ok());
+}

@@ -52,4 +52,7 @@ pub enum ModelError {
     /// The preset name is not one of lab-beam, blade-1m, blade-1m-tip, smd-2dof.
     #[error("unknown preset (expected lab-beam, blade-1m, blade-1m-tip or smd-2dof)")]
     UnknownPreset,
+    /// The input hold is not zoh or foh.
+    #[error("unknown input hold (expected zoh or foh)")]
+    UnknownHold,
 }

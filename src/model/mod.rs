@@ -12,11 +12,13 @@ pub mod beam;
 pub mod discrete;
 pub mod error;
 pub mod expm;
+pub mod foh;
 pub mod modal;
 pub mod presets;
 
 pub use beam::{Beam, Element};
 pub use discrete::{ContinuousModel, DiscreteModel, expm, van_loan, zoh};
 pub use error::ModelError;
+pub use foh::{InputHold, discretise, foh};
 pub use modal::{Damping, Modes, SecondOrder, modes};
 pub use presets::{BeamSpec, Mismatch, ModelSpec, Preset, TwoDofSpec};

@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 
+use crate::model::InputHold;
 use crate::model::analytic::ConvergenceTable;
 use crate::plot::tip as plots;
 use crate::sim::tip::Hold;
@@ -38,6 +39,10 @@ pub struct EvalTipArgs {
     /// Exact sub-steps per sample of the mismatched truth.
     #[arg(long, default_value_t = 10)]
     pub truth_oversample: usize,
+    /// The filter models' input hold: zoh (force held over a sample) or foh (linear between
+    /// samples; GDM always runs zoh).
+    #[arg(long, default_value = "zoh")]
+    pub input_hold: InputHold,
 }
 
 /// A list of seeds (`--seeds`).
@@ -79,6 +84,7 @@ impl EvalTipArgs {
             truth_hold: self.truth_hold,
             truth_oversample: self.truth_oversample,
             keep_traces: self.plot.is_some(),
+            input_hold: self.input_hold,
         };
         let origin = Instant::now();
         let clock = || origin.elapsed().as_nanos() as u64;
@@ -129,8 +135,9 @@ fn print_matrix(
     let spec = &reports[0].spec;
     writeln!(
         out,
-        "tip-deflection evaluation: 1 kHz, 40 s, {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
+        "tip-deflection evaluation: 1 kHz, 40 s, {}; filter input hold {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
         seeds_label(seeds),
+        spec.input_hold,
         spec.truth_hold,
         spec.truth_oversample
     )?;

@@ -11,7 +11,7 @@ use crate::kalman::metrics::{
     peak_error_pct,
 };
 use crate::kalman::{FilterKind, FilterModel, KalmanError, TipFilterConfig, build_from_model};
-use crate::model::{Mismatch, Preset};
+use crate::model::{InputHold, Mismatch, Preset};
 
 /// Errors of an evaluation case.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -57,6 +57,8 @@ pub struct Case {
     pub hp_cutoff_hz: Option<f64>,
     /// Chirp start and end (and random-force band edge), Hz.
     pub band_hz: (f64, f64),
+    /// The filter model's input hold.
+    pub input_hold: InputHold,
 }
 
 impl Case {
@@ -82,6 +84,7 @@ impl Case {
             hold: Hold::Foh,
             hp_cutoff_hz: None,
             band_hz: (0.5, 50.0),
+            input_hold: InputHold::default(),
         }
     }
 
@@ -122,6 +125,7 @@ impl Case {
             rate_hz: self.rate_hz,
             sigma_v_mps2: sigma_v_mps2.max(1e-9),
             hp_cutoff_hz: self.hp_cutoff_hz,
+            input_hold: self.input_hold,
             ..TipFilterConfig::default()
         }
     }
@@ -170,6 +174,25 @@ pub struct Prepared {
     pub filter_config: TipFilterConfig,
     /// The filter's design model.
     pub model: FilterModel,
+}
+
+impl Prepared {
+    /// The same truth with the filter model redesigned for another input hold.
+    ///
+    /// # Errors
+    /// Model failures.
+    pub fn with_hold(&self, hold: InputHold) -> Result<Prepared, EvalError> {
+        let filter_config = TipFilterConfig {
+            input_hold: hold,
+            ..self.filter_config.clone()
+        };
+        let model = FilterModel::new(&filter_config)?;
+        Ok(Prepared {
+            truth: self.truth.clone(),
+            filter_config,
+            model,
+        })
+    }
 }
 
 /// Simulates the truth and designs the filter model of a case.

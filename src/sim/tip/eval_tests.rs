@@ -25,6 +25,7 @@ fn reports() -> &'static [MatrixReport] {
             truth_hold: Hold::Foh,
             truth_oversample: 10,
             keep_traces: false,
+            input_hold: crate::model::InputHold::Zoh,
         };
         let seeds: Vec<u64> = (1..=8).collect();
         run_seeds(&spec, &seeds, &|| 0).unwrap()

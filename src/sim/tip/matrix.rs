@@ -11,7 +11,7 @@ use super::Hold;
 use super::eval::{Case, CaseResult, EvalError, Variant, prepare, run_prepared};
 use crate::kalman::metrics::{EventStats, Scores};
 use crate::kalman::{FilterKind, KalmanError, TipFilterConfig, build};
-use crate::model::Preset;
+use crate::model::{InputHold, Preset};
 
 /// What to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +26,9 @@ pub struct MatrixSpec {
     pub truth_oversample: usize,
     /// Keep the traces of the [`FIGURE_CELLS`] for plotting.
     pub keep_traces: bool,
+    /// The filter models' input hold (GDM always runs ZOH: FOH puts an invariant zero on the
+    /// unit circle, so its inversion would not be stable).
+    pub input_hold: InputHold,
 }
 
 /// One cell of the matrix.
@@ -156,10 +159,23 @@ pub fn run_matrix(
                     case.seed = spec.seed;
                     case.hold = spec.truth_hold;
                     case.oversample = spec.truth_oversample;
+                    case.input_hold = spec.input_hold;
                     let p = prepare(&case)?;
+                    // GDM inverts the model, and the FOH model has an invariant zero on the
+                    // unit circle: GDM always runs on the ZOH model.
+                    let p_zoh = (spec.input_hold != InputHold::Zoh)
+                        .then(|| p.with_hold(InputHold::Zoh))
+                        .transpose()?;
                     for &variant in variants {
                         variant.configure(&mut case);
-                        let (result, step_ns) = run_prepared(&p, &case, clock_ns)?;
+                        let gdm = matches!(variant, Variant::Gdm | Variant::GdmOffline);
+                        case.input_hold = if gdm { InputHold::Zoh } else { spec.input_hold };
+                        let pp = if gdm {
+                            p_zoh.as_ref().unwrap_or(&p)
+                        } else {
+                            &p
+                        };
+                        let (result, step_ns) = run_prepared(pp, &case, clock_ns)?;
                         let figure = preset == Preset::Blade1mTip
                             && !matched
                             && noise_pct == 5.0
