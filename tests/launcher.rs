@@ -97,7 +97,8 @@ fn attach(node: &hubwatch::transport::IoxNode, mon: &mut Option<Monitor>) -> boo
         .iter()
         .all(|n| hubwatch::transport::service_exists(node, n));
     if mon.is_none() && ready {
-        *mon = Monitor::attach(node).ok();
+        let cfg = hubwatch::config::Config::embedded().expect("the embedded config parses");
+        *mon = Monitor::attach(node, &cfg).ok();
     }
     if let Some(m) = mon.as_mut() {
         let _ = m.poll();

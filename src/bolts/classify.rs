@@ -329,7 +329,7 @@ mod tests {
         let _ = c.classify(1, &[], &[]);
         let r = c.classify(2, &[], &[]);
         assert_eq!(r.invalid, Some(InvalidReason::UnknownBolt { bolt_id: 2 }));
-        assert_eq!(r.status.code(), 3);
+        assert_eq!(r.status.code(), 4, "invalid in hubwatch.BoltStatus.v2");
         assert_eq!(r.reason, 17);
     }
 

@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use super::calibration::TorqueInterval;
 
-/// Torque class.
+/// Torque class. Its discriminant is an index (confusion matrices), not the wire code: that is
+/// [`BoltStatusCode`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BoltClass {
@@ -21,17 +22,19 @@ pub enum BoltClass {
     Red = 2,
 }
 
-/// Status code on the wire: 0 green, 1 yellow, 2 red, 3 invalid.
+/// Status code on the wire (`hubwatch.BoltStatus.v2`): 1 green, 2 yellow, 3 red, 4 invalid.
+/// 0 is "unknown" (no reading), which the classifier never sends, so a zeroed message is never
+/// green; the codes are `contract::bolt_status`'s (a test checks they agree).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum BoltStatusCode {
     /// Green.
-    Green = 0,
+    Green = 1,
     /// Yellow.
-    Yellow = 1,
+    Yellow = 2,
     /// Red.
-    Red = 2,
+    Red = 3,
     /// No usable reading; see the reason.
-    Invalid = 3,
+    Invalid = 4,
 }
 
 impl BoltStatusCode {
@@ -191,6 +194,27 @@ mod tests {
             lo_ftlb: t - half,
             hi_ftlb: t + half,
             extrapolated: false,
+        }
+    }
+
+    #[test]
+    fn wire_codes_are_the_contracts_and_zero_is_never_green() {
+        use crate::contract::bolt_status as c;
+        assert_eq!(BoltStatusCode::Green.code(), c::GREEN);
+        assert_eq!(BoltStatusCode::Yellow.code(), c::YELLOW);
+        assert_eq!(BoltStatusCode::Red.code(), c::RED);
+        assert_eq!(BoltStatusCode::Invalid.code(), c::INVALID);
+        assert_eq!(c::UNKNOWN, 0);
+        assert_eq!(c::name(0), "unknown");
+        let zeroed = crate::contract::BoltStatus::default();
+        assert!(!c::is_class(zeroed.status));
+        for code in [
+            BoltStatusCode::Green,
+            BoltStatusCode::Yellow,
+            BoltStatusCode::Red,
+            BoltStatusCode::Invalid,
+        ] {
+            assert_eq!(c::name(code.code()), code.to_string());
         }
     }
 

@@ -76,6 +76,20 @@ pub struct StreamConfig {
     pub sweep_period_s: f64,
 }
 
+/// A bolt's reading is stale after this many sweep periods without a new one (at least
+/// `[stream] stale_after_s`): the classifier's input staleness and every view's "stale" light.
+pub const BOLT_STALE_PERIODS: f64 = 4.0;
+
+impl StreamConfig {
+    /// How long a bolt's latest reading stays current, s: [`BOLT_STALE_PERIODS`] ×
+    /// `sweep_period_s`, at least `stale_after_s`. Past it a view shows the bolt as stale, never
+    /// its last light.
+    #[must_use]
+    pub fn bolt_stale_after_s(&self) -> f64 {
+        (self.sweep_period_s * BOLT_STALE_PERIODS).max(self.stale_after_s)
+    }
+}
+
 impl Default for StreamConfig {
     fn default() -> Self {
         StreamConfig {

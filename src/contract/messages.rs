@@ -155,7 +155,7 @@ pub const TIP_FLAG_NEW_SOURCE: u32 = 4;
     bytemuck::Zeroable,
     serde::Serialize,
 )]
-#[type_name("hubwatch.BoltStatus.v1")]
+#[type_name("hubwatch.BoltStatus.v2")]
 #[repr(C)]
 pub struct BoltStatus {
     /// +1 per status message.
@@ -168,7 +168,8 @@ pub struct BoltStatus {
     pub t_est_ns: u64,
     /// The bolt.
     pub bolt_id: u32,
-    /// 0 green, 1 yellow, 2 red, 3 invalid (then `reason` says why).
+    /// 0 unknown (no reading: never green), 1 green, 2 yellow, 3 red, 4 invalid (then `reason`
+    /// says why); see [`bolt_status`]. v1 had 0 green, so a zeroed message read as green.
     pub status: u32,
     /// Torque point estimate, ft·lbf.
     pub torque_ftlb: f64,
@@ -373,18 +374,21 @@ impl Role {
     }
 }
 
-/// Bolt status codes carried in [`BoltStatus::status`].
+/// Bolt status codes carried in [`BoltStatus::status`]. Zero is "unknown": a zeroed or
+/// default message, or a view that has had no reading, can never read as green.
 pub mod bolt_status {
+    /// No reading: nothing is known about the bolt (never sent by the classifier).
+    pub const UNKNOWN: u32 = 0;
     /// Torque above the green threshold.
-    pub const GREEN: u32 = 0;
+    pub const GREEN: u32 = 1;
     /// Torque between the red and green thresholds.
-    pub const YELLOW: u32 = 1;
+    pub const YELLOW: u32 = 2;
     /// Torque below the red threshold: loose.
-    pub const RED: u32 = 2;
+    pub const RED: u32 = 3;
     /// The sweep could not be used; `reason` says why.
-    pub const INVALID: u32 = 3;
+    pub const INVALID: u32 = 4;
 
-    /// The name of a status code.
+    /// The name of a status code (`unknown` for 0 and for any code not in the table).
     pub fn name(status: u32) -> &'static str {
         match status {
             GREEN => "green",
@@ -393,6 +397,32 @@ pub mod bolt_status {
             INVALID => "invalid",
             _ => "unknown",
         }
+    }
+
+    /// Every code with its name and meaning (for the generated `docs/contract.md`).
+    pub const TABLE: [(u32, &str, &str); 5] = [
+        (
+            UNKNOWN,
+            "unknown",
+            "no reading; never sent by the classifier, so a zeroed message is never green",
+        ),
+        (GREEN, "green", "torque above the green threshold"),
+        (
+            YELLOW,
+            "yellow",
+            "torque between the red and green thresholds",
+        ),
+        (RED, "red", "torque below the red threshold: loose"),
+        (
+            INVALID,
+            "invalid",
+            "the sweep could not be used; `reason` says why",
+        ),
+    ];
+
+    /// Whether `status` is a torque class (green, yellow or red) rather than unknown or invalid.
+    pub fn is_class(status: u32) -> bool {
+        matches!(status, GREEN | YELLOW | RED)
     }
 }
 

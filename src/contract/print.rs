@@ -165,6 +165,16 @@ pub fn markdown(sizing: Sizing) -> String {
     }
     o.push_str("\n## Sequence numbers\n\n");
     o.push_str(&super::seq::rule_markdown());
+    o.push_str("\n## Bolt status codes\n\n");
+    o.push_str(
+        "`BoltStatus::status` (`hubwatch.BoltStatus.v2`; v1 used 0 for green). A view shows a \
+         bolt as `no data` before its first status and `stale` once its latest is older than \
+         4 × `[stream] sweep_period_s` (at least `[stream] stale_after_s`), never its last light.\n\n\
+         | code | name | meaning |\n|---|---|---|\n",
+    );
+    for (code, name, meaning) in super::bolt_status::TABLE {
+        let _ = writeln!(o, "| {code} | `{name}` | {meaning} |");
+    }
     o.push_str("\n## Byte layouts\n");
     for l in layouts() {
         let _ = writeln!(o, "\n### `{}`\n", l.rust_name);

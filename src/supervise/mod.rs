@@ -12,6 +12,7 @@
 //! the children read into a fresh private directory. After the stop it removes all of that.
 
 pub mod child;
+pub mod fresh;
 pub mod ladder;
 pub mod monitor;
 pub mod runtime;
@@ -143,6 +144,8 @@ fn supervise(
     signals::install()?;
     let mut mon = Monitor::open(&node, cfg)?;
     let r = run(cfg, opts, &node, &mut mon, procs, config_path, sd, out);
+    // Bolts and tip are judged as of now, before the shutdown ladder stops their sources.
+    let judged_at = now_ns();
     sd.stopping(r.as_ref().map_or("error", |(why, _)| why.as_str()));
     ladder::stop_all(&cfg.supervisor, procs);
     // The children are reaped: their final heartbeats are all in our buffer now.
@@ -153,6 +156,7 @@ fn supervise(
         &mon,
         (now_ns() - t0) as f64 * 1e-9,
         &why,
+        judged_at,
     ))
 }
 

@@ -14,6 +14,8 @@ use crate::latency::heartbeat::Counters;
 use crate::latency::{LatencyHistogram, Percentiles};
 use crate::transport::{IoxNode, Subscriber, TransportError};
 
+use super::fresh::{Freshness, Shown, seen_at};
+
 /// The latest heartbeat of one process, with rates from the two latest heartbeats.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ProcView {
@@ -83,6 +85,17 @@ pub struct BoltView {
     pub true_torque_ftlb: Option<f64>,
     /// Status messages received.
     pub readings: u64,
+    /// When the latest status's sweep was taken (`fresh::seen_at`), CLOCK_MONOTONIC ns;
+    /// `None` before the first status.
+    #[serde(skip)]
+    pub seen_ns: Option<u64>,
+}
+
+impl BoltView {
+    /// What a view shows for this bolt at `now_ns`: no data, stale, or the latest status.
+    pub fn shown(&self, now_ns: u64, f: &Freshness) -> Shown {
+        Shown::judge(self.seen_ns, self.last.status, now_ns, f.bolt_stale_ns)
+    }
 }
 
 /// Running error of the tip estimate against truth (raw deflection, matched by `seq`).
@@ -153,6 +166,10 @@ pub struct Monitor {
     pub tip_estimates: u64,
     /// Last estimate received.
     pub last_tip: Option<TipEstimate>,
+    /// When that estimate's sample was taken (`fresh::seen_at`), CLOCK_MONOTONIC ns.
+    pub tip_seen_ns: Option<u64>,
+    /// The staleness windows of the views.
+    pub fresh: Freshness,
     /// Per bolt.
     pub bolts_view: BTreeMap<u32, BoltView>,
 }
@@ -163,6 +180,7 @@ impl Monitor {
     /// # Errors
     /// Transport failures, e.g. a running service of another type.
     pub fn open(node: &IoxNode, cfg: &Config) -> Result<Monitor, TransportError> {
+        let fresh = Freshness::from_config(cfg);
         let (rate, buf) = (cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
         Ok(Monitor {
             stats: Some(Subscriber::open(
@@ -195,6 +213,7 @@ impl Monitor {
                 &Qos::latest(),
                 false,
             )?),
+            fresh,
             ..Self::empty()
         })
     }
@@ -219,16 +238,21 @@ impl Monitor {
             tip_accuracy: TipAccuracy::default(),
             tip_estimates: 0,
             last_tip: None,
+            tip_seen_ns: None,
+            fresh: Freshness {
+                bolt_stale_ns: 0,
+                tip_stale_ns: 0,
+            },
             bolts_view: BTreeMap::new(),
         }
     }
 
     /// Attaches to a running set as a tool (`hubwatch status`): asks for no QoS and skips
-    /// services that do not exist.
+    /// services that do not exist; `cfg` gives the staleness windows.
     ///
     /// # Errors
     /// [`TransportError::NotFound`] when not even `hubwatch/stats` exists; type mismatches.
-    pub fn attach(node: &IoxNode) -> Result<Monitor, TransportError> {
+    pub fn attach(node: &IoxNode, cfg: &Config) -> Result<Monitor, TransportError> {
         fn opt<T: crate::transport::Payload>(
             node: &IoxNode,
             name: &str,
@@ -245,6 +269,7 @@ impl Monitor {
             truth_tip: opt(node, service::TRUTH_TIP)?,
             bolts: opt(node, service::BOLTS)?,
             truth_bolts: opt(node, service::TRUTH_BOLTS)?,
+            fresh: Freshness::from_config(cfg),
             ..Self::empty()
         })
     }
@@ -254,6 +279,7 @@ impl Monitor {
     /// # Errors
     /// Transport receive failures.
     pub fn poll(&mut self) -> Result<(), TransportError> {
+        let now = clock::now_ns();
         while let Some(s) = recv(&self.stats)? {
             self.on_heartbeat(s);
         }
@@ -269,6 +295,7 @@ impl Monitor {
                 self.tip_accuracy.add(e.deflection_m, t.deflection_m);
             }
             self.last_tip = Some(e);
+            self.tip_seen_ns = Some(seen_at(e.t_acq_ns, now));
         }
         while let Some(t) = recv(&self.truth_bolts)? {
             self.bolts_view
@@ -286,6 +313,7 @@ impl Monitor {
             }
             v.last = b;
             v.readings += 1;
+            v.seen_ns = Some(seen_at(b.t_acq_ns, now));
         }
         Ok(())
     }
@@ -323,6 +351,16 @@ impl Monitor {
     pub fn silent_for_ns(&self, name: &str, started_ns: u64, now_ns: u64) -> u64 {
         let last = self.procs.get(name).map_or(0, |v| v.last.t_ns);
         now_ns.saturating_sub(last.max(started_ns))
+    }
+
+    /// Whether the tip service is subscribed (a tool attached before the estimator may not be).
+    pub fn has_tip(&self) -> bool {
+        self.tip.is_some()
+    }
+
+    /// What a view shows for the tip estimate at `now_ns`: no data, stale, or current.
+    pub fn tip_shown(&self, now_ns: u64) -> Shown {
+        Shown::judge(self.tip_seen_ns, 0, now_ns, self.fresh.tip_stale_ns)
     }
 
     /// Percentiles of the tip latency since start.

@@ -22,7 +22,7 @@ pub fn run(cfg: &Config, seconds: f64, out: &mut dyn Write) -> anyhow::Result<()
     let prefix = &cfg.global.prefix;
     let me = format!("status-{}", std::process::id());
     let node = create_node(prefix, &me)?;
-    let mut mon = match Monitor::attach(&node) {
+    let mut mon = match Monitor::attach(&node, cfg) {
         Ok(m) => m,
         Err(TransportError::NotFound { .. }) => {
             anyhow::bail!("no hubwatch set is running with prefix {prefix}")

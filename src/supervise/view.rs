@@ -6,8 +6,9 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use super::child::{State, Supervised, describe_exit};
+use super::fresh::{Shown, fmt_reading_age};
 use super::monitor::{BoltView, Monitor, TipAccuracy};
-use crate::contract::{STATS_FLAG_STALE, bolt_status};
+use crate::contract::STATS_FLAG_STALE;
 use crate::latency::Percentiles;
 use crate::latency::hist::fmt_ns;
 
@@ -46,8 +47,14 @@ pub struct ProcSummary {
 pub struct BoltSummary {
     /// Bolt id.
     pub bolt_id: u32,
-    /// Latest status.
+    /// What the bolt shows at the end: `no data` (no reading), `stale` (the latest is older
+    /// than its window, `stale_after_s`), or the latest status (`green`, `yellow`, `red`,
+    /// `invalid`, `unknown`).
     pub status: &'static str,
+    /// Age of the latest reading at the end, s (`None`: no reading).
+    pub age_s: Option<f64>,
+    /// The bolt's staleness window, s.
+    pub stale_after_s: f64,
     /// Latest torque estimate and interval, ft·lbf.
     pub torque_ftlb: f64,
     /// Lower end of the interval, ft·lbf.
@@ -79,6 +86,13 @@ pub struct Summary {
     pub tip_estimates: u64,
     /// Acquisition → estimate latency of those estimates, from their stamps.
     pub tip_latency: Percentiles,
+    /// What the tip shows at the end: `no data`, `stale` (older than `tip_stale_after_s`) or
+    /// `current`.
+    pub tip_state: &'static str,
+    /// Age of the latest tip estimate at the end, s (`None`: none).
+    pub tip_age_s: Option<f64>,
+    /// The tip's staleness window, s.
+    pub tip_stale_after_s: f64,
     /// Live accuracy against the simulator's truth (raw deflection).
     pub tip_accuracy: TipAccuracy,
     /// Sweep acquisition → bolt status latency.
@@ -99,8 +113,25 @@ fn rate(v: &super::monitor::ProcView) -> (f64, f64) {
     )
 }
 
-/// Builds the summary.
-pub fn summary(procs: &[Supervised], mon: &Monitor, duration_s: f64, why: &str) -> Summary {
+fn age_s(seen_ns: Option<u64>, at_ns: u64) -> Option<f64> {
+    seen_ns.map(|t| at_ns.saturating_sub(t) as f64 * 1e-9)
+}
+
+fn tip_name(s: Shown) -> &'static str {
+    match s {
+        Shown::Current(_) => "current",
+        other => other.name(),
+    }
+}
+
+/// Builds the summary; bolts and tip are judged as of `at_ns` (when the set was told to stop).
+pub fn summary(
+    procs: &[Supervised],
+    mon: &Monitor,
+    duration_s: f64,
+    why: &str,
+    at_ns: u64,
+) -> Summary {
     let processes = procs
         .iter()
         .map(|p| {
@@ -128,7 +159,9 @@ pub fn summary(procs: &[Supervised], mon: &Monitor, duration_s: f64, why: &str) 
         .iter()
         .map(|(id, b): (&u32, &BoltView)| BoltSummary {
             bolt_id: *id,
-            status: bolt_status::name(b.last.status),
+            status: b.shown(at_ns, &mon.fresh).name(),
+            age_s: age_s(b.seen_ns, at_ns),
+            stale_after_s: mon.fresh.bolt_stale_ns as f64 * 1e-9,
             torque_ftlb: b.last.torque_ftlb,
             torque_lo_ftlb: b.last.torque_lo_ftlb,
             torque_hi_ftlb: b.last.torque_hi_ftlb,
@@ -145,19 +178,12 @@ pub fn summary(procs: &[Supervised], mon: &Monitor, duration_s: f64, why: &str) 
         processes,
         tip_estimates: mon.tip_estimates,
         tip_latency: mon.tip_latency(),
+        tip_state: tip_name(mon.tip_shown(at_ns)),
+        tip_age_s: age_s(mon.tip_seen_ns, at_ns),
+        tip_stale_after_s: mon.fresh.tip_stale_ns as f64 * 1e-9,
         tip_accuracy: mon.tip_accuracy,
         bolt_latency: mon.bolt_latency.percentiles(),
         bolts,
-    }
-}
-
-fn light(status: u32) -> &'static str {
-    match status {
-        bolt_status::GREEN => "GREEN ",
-        bolt_status::YELLOW => "YELLOW",
-        bolt_status::RED => "RED   ",
-        bolt_status::INVALID => "INVALID",
-        _ => "?",
     }
 }
 
@@ -237,11 +263,10 @@ pub fn status_text(
     }
     let l = mon.tip_latency();
     let a = mon.tip_accuracy;
-    let d = mon.last_tip.map_or(f64::NAN, |t| t.deflection_m);
     let _ = writeln!(
         o,
-        "  tip: {:+.3} mm, {} estimates, acq→est p50 {} p99 {} max {}; vs truth NRMSE {:.2} %, peak {:+.2} %",
-        d * 1e3,
+        "  tip: {}, {} estimates, acq→est p50 {} p99 {} max {}; vs truth NRMSE {:.2} %, peak {:+.2} %",
+        tip_text(mon, now_ns),
         mon.tip_estimates,
         fmt_ns(l.p50_ns),
         fmt_ns(l.p99_ns),
@@ -253,17 +278,42 @@ pub fn status_text(
         let truth = b
             .true_torque_ftlb
             .map_or(String::new(), |t| format!(" (true {t:.1})"));
-        let _ = writeln!(
-            o,
-            "  bolt {id:>3}: {} torque {:5.1} ft-lb [{:5.1}, {:5.1}]{truth}, damping {:.3} %",
-            light(b.last.status),
+        let _ = writeln!(o, "  {}{truth}", bolt_text(*id, b, mon, now_ns));
+    }
+    o
+}
+
+/// The tip for the live views: its deflection and age, or `no data` / `STALE` with the age.
+fn tip_text(mon: &Monitor, now_ns: u64) -> String {
+    let age = fmt_reading_age(mon.tip_seen_ns, now_ns);
+    match (mon.tip_shown(now_ns), mon.last_tip) {
+        (Shown::Current(_), Some(t)) => format!("{:+.3} mm (age {age})", t.deflection_m * 1e3),
+        (Shown::Stale, _) => format!("STALE (last estimate {age} ago)"),
+        _ => "NO DATA".into(),
+    }
+}
+
+/// One bolt for the live views: its light (never the last one once it is stale), torque
+/// interval, damping and the age of its latest reading.
+fn bolt_text(id: u32, b: &BoltView, mon: &Monitor, now_ns: u64) -> String {
+    let shown = b.shown(now_ns, &mon.fresh);
+    let age = fmt_reading_age(b.seen_ns, now_ns);
+    match shown {
+        Shown::NoData => format!("bolt {id:>3}: {} (no status received)", shown.light()),
+        Shown::Stale => format!(
+            "bolt {id:>3}: {} last reading {age} ago (limit {:.1} s)",
+            shown.light(),
+            mon.fresh.bolt_stale_ns as f64 * 1e-9
+        ),
+        Shown::Current(_) => format!(
+            "bolt {id:>3}: {} torque {:5.1} ft-lb [{:5.1}, {:5.1}], damping {:.3} %, age {age}",
+            shown.light(),
             b.last.torque_ftlb,
             b.last.torque_lo_ftlb,
             b.last.torque_hi_ftlb,
             b.last.damping_ratio * 100.0
-        );
+        ),
     }
-    o
 }
 
 /// The summary as text.
@@ -305,7 +355,9 @@ pub fn summary_text(s: &Summary) -> String {
     let l = s.tip_latency;
     let _ = writeln!(
         o,
-        "  tip: {} estimates; acquisition→estimate p50 {} p99 {} p99.9 {} max {}; vs truth NRMSE {:.2} % peak {:+.2} % (raw, {} matched)",
+        "  tip: {} (age {}), {} estimates; acquisition→estimate p50 {} p99 {} p99.9 {} max {}; vs truth NRMSE {:.2} % peak {:+.2} % (raw, {} matched)",
+        s.tip_state,
+        s.tip_age_s.map_or("-".into(), |a| format!("{a:.1} s")),
         s.tip_estimates,
         fmt_ns(l.p50_ns),
         fmt_ns(l.p99_ns),
@@ -324,18 +376,21 @@ pub fn summary_text(s: &Summary) -> String {
         fmt_ns(b.max_ns)
     );
     for b in &s.bolts {
-        let _ = writeln!(
-            o,
-            "  bolt {:>3}: {:<7} {:5.1} ft-lb [{:.1}, {:.1}]{}; history {}",
-            b.bolt_id,
-            b.status,
-            b.torque_ftlb,
-            b.torque_lo_ftlb,
-            b.torque_hi_ftlb,
-            b.true_torque_ftlb
-                .map_or(String::new(), |t| format!(" true {t:.1}")),
-            b.transitions.join(" → ")
-        );
+        let truth = b
+            .true_torque_ftlb
+            .map_or(String::new(), |t| format!(" true {t:.1}"));
+        let reading = match b.age_s {
+            None => format!("no status received{truth}"),
+            Some(a) => format!(
+                "age {a:.1} s (limit {:.1} s), last {:.1} ft-lb [{:.1}, {:.1}]{truth}; history {}",
+                b.stale_after_s,
+                b.torque_ftlb,
+                b.torque_lo_ftlb,
+                b.torque_hi_ftlb,
+                b.transitions.join(" → ")
+            ),
+        };
+        let _ = writeln!(o, "  bolt {:>3}: {:<7} {reading}", b.bolt_id, b.status);
     }
     o
 }
@@ -416,15 +471,11 @@ pub fn heartbeat_text(mon: &Monitor, prefix: &str, l: &Listened) -> String {
     if !l.other_nodes.is_empty() {
         let _ = writeln!(o, "  other live nodes: {}", l.other_nodes.join(", "));
     }
+    if mon.has_tip() || mon.tip_seen_ns.is_some() {
+        let _ = writeln!(o, "  tip: {}", tip_text(mon, l.now_ns));
+    }
     for (id, b) in &mon.bolts_view {
-        let _ = writeln!(
-            o,
-            "  bolt {id:>3}: {} torque {:5.1} ft-lb [{:5.1}, {:5.1}]",
-            light(b.last.status),
-            b.last.torque_ftlb,
-            b.last.torque_lo_ftlb,
-            b.last.torque_hi_ftlb
-        );
+        let _ = writeln!(o, "  {}", bolt_text(*id, b, mon, l.now_ns));
     }
     o
 }

@@ -26,6 +26,16 @@ pub fn to_value<T: Serialize>(m: &T) -> Value {
     v
 }
 
+/// A bolt status with its code's name beside it (`status_name`: `green`, …, `unknown`).
+fn bolt_value(b: &crate::contract::BoltStatus) -> Value {
+    let mut v = to_value(b);
+    if let Value::Object(map) = &mut v {
+        let name = crate::contract::bolt_status::name(b.status);
+        map.insert("status_name".into(), Value::from(name));
+    }
+    v
+}
+
 /// The fields of `v` as `key=value` separated by spaces.
 pub fn text_line(v: &Value) -> String {
     match v {
@@ -43,7 +53,7 @@ pub fn line(m: &Message<'_>, json: bool) -> String {
     let v = match m {
         Message::Accel(x) => to_value(x),
         Message::Tip(x) => to_value(x),
-        Message::Bolts(x) => to_value(x),
+        Message::Bolts(x) => bolt_value(x),
         Message::TruthTip(x) => to_value(x),
         Message::TruthBolts(x) => to_value(x),
         Message::Stats(x) => to_value(x),
@@ -87,6 +97,23 @@ mod tests {
         let v: Value = serde_json::from_str(&line(&Message::Stats(&s), true)).unwrap();
         assert_eq!(v["name"], "estimator");
         assert!(v.get("_reserved").is_none());
+    }
+
+    #[test]
+    fn a_bolt_status_names_its_code_and_a_zeroed_one_is_unknown() {
+        use crate::contract::{BoltStatus, bolt_status};
+        let mut b = BoltStatus::default();
+        let v: Value = serde_json::from_str(&line(&Message::Bolts(&b), true)).unwrap();
+        assert_eq!(
+            (v["status"].as_u64(), &v["status_name"]),
+            (Some(0), &Value::from("unknown"))
+        );
+        b.status = bolt_status::RED;
+        let t = line(&Message::Bolts(&b), false);
+        assert!(
+            t.contains("status=3") && t.contains("status_name=\"red\""),
+            "{t}"
+        );
     }
 
     #[test]

@@ -71,7 +71,7 @@ impl ClassifierSetup {
     /// without any sweep, at least `[stream] stale_after_s`.
     pub fn from_config(cfg: &crate::config::Config) -> Self {
         let period_s = cfg.stream.sweep_period_s;
-        let stale_s = (period_s * 4.0).max(cfg.stream.stale_after_s);
+        let stale_s = cfg.stream.bolt_stale_after_s();
         ClassifierSetup {
             sweep_period_s: period_s,
             stale_after_ns: (stale_s * 1e9) as u64,

@@ -260,7 +260,7 @@ fn drifted_capacitance_is_invalid() {
         "{:?}",
         r.invalid
     );
-    assert_eq!(r.status.code(), 3);
+    assert_eq!(r.status.code(), 4, "invalid in hubwatch.BoltStatus.v2");
     assert_eq!(r.reason, 16);
     assert_eq!(r.reason_text(), "drifted capacitance");
 }
