@@ -136,7 +136,8 @@ fn skip_predicts_without_touching_the_counters_of_steps() {
         FilterCounters {
             steps: 1,
             rejected: 0,
-            skipped: 1
+            skipped: 1,
+            ..FilterCounters::default()
         }
     );
 }
@@ -253,4 +254,64 @@ fn dm_akf_dare_is_solved_and_its_drift_is_bounded() {
         DmAkf::new(&model, 0.0, 0.1),
         Err(KalmanError::BadConfig { .. })
     ));
+}
+
+#[test]
+fn event_stats_are_the_median_p90_and_worst_of_the_events() {
+    use super::metrics::{EventStats, coverage_2sigma_pct, event_peak_errors};
+    // Ten events with peak errors −5 … +4 % (truth peak 1, estimate peak 1 + e/100).
+    let truth: Vec<f64> = (0..100)
+        .map(|i| if i % 10 == 5 { 1.0 } else { 0.0 })
+        .collect();
+    let est: Vec<f64> = (0..100)
+        .map(|i| {
+            if i % 10 == 5 {
+                1.0 + ((i / 10) as f64 - 5.0) / 100.0
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let windows: Vec<(usize, usize)> = (0..10).map(|k| (10 * k, 10 * k + 10)).collect();
+    let e = event_peak_errors(&truth, &est, &windows);
+    assert_eq!(e.len(), 10);
+    for (k, x) in e.iter().enumerate() {
+        assert!((x - (k as f64 - 5.0)).abs() < 1e-9, "event {k}: {x}");
+    }
+    let s = EventStats::of(&e).unwrap();
+    // Sorted −5 … 4: median (−1 + 0)/2; |e| sorted 0,1,1,2,2,3,3,4,4,5: rank 9 → 4; worst −5.
+    assert!((s.median_pct + 0.5).abs() < 1e-9, "{s:?}");
+    assert!((s.p90_abs_pct - 4.0).abs() < 1e-9, "{s:?}");
+    assert!((s.worst_pct + 5.0).abs() < 1e-9, "{s:?}");
+    assert_eq!(EventStats::of(&[]), None);
+    // Coverage: errors 0, 1, 2, 3 against σ = 1 → |e| ≤ 2 for three of four.
+    let c = coverage_2sigma_pct(&[0.0; 4], &[0.0, 1.0, 2.0, 3.0], &[1.0; 4]);
+    assert!((c - 75.0).abs() < 1e-12, "{c}");
+}
+
+#[test]
+fn the_model_report_carries_the_physical_parameters() {
+    let config = TipFilterConfig {
+        n_elements: Some(7),
+        ..blade_config(FilterKind::Sskf)
+    };
+    let report = super::report::ModelReport::new(&config).unwrap();
+    let json = serde_json::to_value(&report).unwrap();
+    let p = &json["physical"];
+    assert_eq!(p["family"], "beam");
+    assert_eq!(p["n_elements"], 7);
+    // blade-1m-tip: a 1 m blade, force and accelerometer at the tip.
+    assert_eq!(p["length_m"], 1.0);
+    assert_eq!(p["force_x_m"], 1.0);
+    assert_eq!(p["accel_x_m"], 1.0);
+    for key in [
+        "e_pa",
+        "rho_kgpm3",
+        "width_m",
+        "thickness_m",
+        "zeta",
+        "deflection_x_m",
+    ] {
+        assert!(p[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {p}");
+    }
 }
