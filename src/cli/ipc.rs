@@ -22,8 +22,14 @@ pub struct ContractArgs {
     #[arg(long, conflicts_with = "markdown")]
     pub json: bool,
     /// Print the Markdown of docs/contract.md.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["ros2msg", "idl"])]
     pub markdown: bool,
+    /// Print every type as a ROS 2 message definition (the MCAP and Foxglove schemas).
+    #[arg(long, conflicts_with_all = ["json", "idl"])]
+    pub ros2msg: bool,
+    /// Print every type as OMG IDL (module hubwatch::msg).
+    #[arg(long, conflicts_with = "json")]
+    pub idl: bool,
     /// Size stream buffers for this configuration (default: the embedded one).
     #[arg(long, env = "HUBWATCH_CONFIG")]
     pub config: Option<PathBuf>,
@@ -42,6 +48,10 @@ impl ContractArgs {
         };
         if self.json {
             writeln!(out, "{}", print::json(sizing)?)?;
+        } else if self.ros2msg {
+            write!(out, "{}", crate::contract::schema::ros2msg_all())?;
+        } else if self.idl {
+            write!(out, "{}", crate::contract::schema::idl_all())?;
         } else if self.markdown {
             write!(out, "{}", print::markdown(sizing))?;
         } else {

@@ -21,8 +21,12 @@ pub struct FieldInfo {
 /// The layout of one wire type.
 #[derive(Debug, Clone, Serialize)]
 pub struct Layout {
-    /// The Rust type name (the versioned wire name is in [`super::TypeInfo`]).
+    /// The Rust type name.
     pub rust_name: &'static str,
+    /// The versioned wire name peers match on (`hubwatch.AccelSample.v1`).
+    pub type_name: &'static str,
+    /// `size_of`, bytes.
+    pub size: usize,
     /// Fields in memory order.
     pub fields: Vec<FieldInfo>,
 }
@@ -31,6 +35,8 @@ macro_rules! layout {
     ($t:ident { $($f:ident : $ty:tt),* $(,)? }) => {
         Layout {
             rust_name: stringify!($t),
+            type_name: super::spec::type_name_of::<$t>(),
+            size: size_of::<$t>(),
             fields: vec![$(FieldInfo {
                 name: stringify!($f),
                 ty: layout!(@ty $ty),

@@ -173,5 +173,19 @@ pub fn markdown(sizing: Sizing) -> String {
             let _ = writeln!(o, "| {} | `{}` | `{}` |", f.offset, f.name, f.ty);
         }
     }
+    o.push_str(
+        "\n## As CDR: ros2msg and IDL\n\n\
+         The same bytes are plain little-endian CDR (XCDR1) after the 4-byte encapsulation \
+         header `00 01 00 00`: every field sits at a multiple of its size from the start of the \
+         struct, which is CDR's alignment rule. A sweep in CDR is its `SweepHeader`, a `uint32` \
+         point count, 4 bytes of padding (when there are points), then the points. Field names \
+         lose a leading `_` (`_reserved` → `reserved`), which ROS 2 forbids. `hubwatch record` \
+         writes these schemas into every MCAP channel, and `hubwatch foxglove` advertises them.\n\n\
+         `hubwatch contract --ros2msg`:\n\n```\n",
+    );
+    o.push_str(&super::schema::ros2msg_all());
+    o.push_str("```\n\n`hubwatch contract --idl`:\n\n```idl\n");
+    o.push_str(&super::schema::idl_all());
+    o.push_str("```\n");
     o
 }

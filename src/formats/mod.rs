@@ -4,6 +4,7 @@
 //!
 //! One file per format; each area's engineer adds a `pub mod` line here.
 
+pub mod cdr;
 pub mod launch;
 pub mod mcap;
 pub mod sweep_csv;

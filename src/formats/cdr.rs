@@ -1,0 +1,317 @@
+//! Plain little-endian CDR (XCDR1, what ROS 2 and Foxglove call `cdr`) of the wire types: the
+//! 4-byte encapsulation header `00 01 00 00`, then the `#[repr(C)]` bytes unchanged (natural
+//! alignment, no padding: they are already CDR). A sweep is its header, a `uint32` point
+//! count, the padding that aligns the first `float64` to 8 (when there are points), then the
+//! points. The schemas are [`crate::contract::schema`]; MCAP recordings and the Foxglove bridge
+//! both encode through here.
+
+use crate::contract::{ImpedancePoint, SweepHeader};
+
+/// The encapsulation header of little-endian plain CDR.
+pub const ENCAPSULATION: [u8; 4] = [0, 1, 0, 0];
+
+const HEADER: usize = size_of::<SweepHeader>();
+const POINT: usize = size_of::<ImpedancePoint>();
+/// Where a sweep's points start after the encapsulation: header, count, padding to 8.
+const POINTS_AT: usize = (HEADER + 4).next_multiple_of(8);
+
+/// Why bytes are not the CDR of a contract type. Positions count from the first byte of the
+/// message (the encapsulation header).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CdrError {
+    /// Fewer than 4 bytes, or an encapsulation other than little-endian plain CDR.
+    #[error("CDR encapsulation at byte 0 is {0}, expected 00 01 00 00 (little-endian plain CDR)")]
+    Encapsulation(String),
+    /// A fixed-size type of the wrong length.
+    #[error("{type_name}: {got} bytes of CDR, expected {want} (4 + {size})", size = want - 4)]
+    Size {
+        /// The contract type.
+        type_name: &'static str,
+        /// Bytes found.
+        got: usize,
+        /// Bytes expected.
+        want: usize,
+    },
+    /// A sweep whose point count does not match its length.
+    #[error(
+        "sweep: {got} bytes of CDR, but the point count at byte {at} says {count} point(s) ({want} bytes)"
+    )]
+    Sweep {
+        /// Bytes found.
+        got: usize,
+        /// Where the count is.
+        at: usize,
+        /// The count.
+        count: u32,
+        /// Bytes the count needs.
+        want: u64,
+    },
+}
+
+fn check_encapsulation(data: &[u8]) -> Result<&[u8], CdrError> {
+    match data {
+        [0, 1, 0, 0, rest @ ..] => Ok(rest),
+        _ => Err(CdrError::Encapsulation(
+            data.iter()
+                .take(4)
+                .map(|b| format!("{b:02x}"))
+                .collect::<Vec<_>>()
+                .join(" "),
+        )),
+    }
+}
+
+/// Encodes a fixed-size message into `out` (cleared first; no allocation once it has grown).
+pub fn encode_fixed<T: bytemuck::Pod>(m: &T, out: &mut Vec<u8>) {
+    out.clear();
+    out.extend_from_slice(&ENCAPSULATION);
+    out.extend_from_slice(bytemuck::bytes_of(m));
+}
+
+/// Encodes one sweep into `out` (cleared first).
+pub fn encode_sweep(header: &SweepHeader, points: &[ImpedancePoint], out: &mut Vec<u8>) {
+    out.clear();
+    out.extend_from_slice(&ENCAPSULATION);
+    out.extend_from_slice(bytemuck::bytes_of(header));
+    // More points than u32 can count never reach here: a sweep is ≤ MAX_SWEEP_POINTS.
+    out.extend_from_slice(&(points.len() as u32).to_le_bytes());
+    if !points.is_empty() {
+        out.resize(4 + POINTS_AT, 0);
+        out.extend_from_slice(bytemuck::cast_slice(points));
+    }
+}
+
+/// Decodes the CDR of a fixed-size type `T` named `type_name`.
+///
+/// # Errors
+/// A wrong encapsulation header or length.
+pub fn decode_fixed<T: bytemuck::Pod>(type_name: &'static str, data: &[u8]) -> Result<T, CdrError> {
+    let body = check_encapsulation(data)?;
+    if body.len() != size_of::<T>() {
+        return Err(CdrError::Size {
+            type_name,
+            got: data.len(),
+            want: 4 + size_of::<T>(),
+        });
+    }
+    Ok(bytemuck::pod_read_unaligned(body))
+}
+
+/// Decodes the CDR of one sweep: its header and its points' bytes (whole points, checked
+/// against the count before anything is allocated).
+///
+/// # Errors
+/// A wrong encapsulation header, a message shorter than a header and count, or a count that
+/// does not match the length.
+pub fn decode_sweep(data: &[u8]) -> Result<(SweepHeader, Vec<ImpedancePoint>), CdrError> {
+    let body = check_encapsulation(data)?;
+    let Some(count) = body.get(HEADER..HEADER + 4) else {
+        return Err(CdrError::Size {
+            type_name: "sweep (header and count)",
+            got: data.len(),
+            want: 4 + HEADER + 4,
+        });
+    };
+    let count = u32::from_le_bytes([count[0], count[1], count[2], count[3]]);
+    let want = if count == 0 {
+        (HEADER + 4) as u64
+    } else {
+        POINTS_AT as u64 + u64::from(count) * POINT as u64
+    };
+    if body.len() as u64 != want {
+        return Err(CdrError::Sweep {
+            got: data.len(),
+            at: 4 + HEADER,
+            count,
+            want: 4 + want,
+        });
+    }
+    let h = bytemuck::pod_read_unaligned(&body[..HEADER]);
+    let pts = body
+        .get(POINTS_AT..)
+        .unwrap_or_default()
+        .chunks_exact(POINT)
+        .map(bytemuck::pod_read_unaligned)
+        .collect();
+    Ok((h, pts))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contract::*;
+
+    // The `cdr` crate (serde, used by ROS 2 clients in Rust) is the independent reference: it
+    // encodes field by field with CDR's alignment rules and knows nothing of our layouts.
+    fn reference<T: serde::Serialize>(v: &T) -> Vec<u8> {
+        cdr::serialize::<_, _, cdr::CdrLe>(v, cdr::Infinite).unwrap()
+    }
+
+    fn ours<T: bytemuck::Pod>(v: &T) -> Vec<u8> {
+        let mut o = Vec::new();
+        encode_fixed(v, &mut o);
+        o
+    }
+
+    #[test]
+    fn wire_bytes_are_cdr_byte_for_byte_for_every_type() {
+        // Distinct, non-zero values in every field so a misplaced field cannot pass.
+        let a = AccelSample {
+            seq: 1,
+            t_acq_ns: 2,
+            accel_mps2: -3.5,
+            sensor_id: 4,
+            flags: 5,
+        };
+        let h = SweepHeader {
+            seq: 6,
+            t_acq_ns: 7,
+            bolt_id: 8,
+            n_points: 9,
+            f_start_hz: 10.5,
+            f_stop_hz: 11.5,
+            excitation_v: 12.5,
+            flags: 13,
+            _reserved: 14,
+        };
+        let p = ImpedancePoint {
+            freq_hz: 15.0,
+            z_re_ohm: -16.0,
+            z_im_ohm: 17.0,
+        };
+        let t = TipEstimate {
+            seq: 18,
+            source_seq: 19,
+            t_acq_ns: 20,
+            t_est_ns: 21,
+            deflection_m: 0.22,
+            velocity_mps: 0.23,
+            sigma_m: 0.24,
+            innovation_mps2: 0.25,
+            flags: 26,
+            _reserved: 27,
+        };
+        let b = BoltStatus {
+            seq: 28,
+            source_seq: 29,
+            t_acq_ns: 30,
+            t_est_ns: 31,
+            bolt_id: 32,
+            status: 33,
+            torque_ftlb: 34.0,
+            torque_lo_ftlb: 35.0,
+            torque_hi_ftlb: 36.0,
+            damping_ratio: 0.037,
+            damage_index: 0.038,
+            reason: 39,
+            _reserved: 40,
+        };
+        let tt = TipTruth {
+            seq: 41,
+            t_acq_ns: 42,
+            deflection_m: 0.43,
+            force_n: 44.0,
+        };
+        let bt = BoltTruth {
+            seq: 45,
+            source_seq: 46,
+            t_acq_ns: 47,
+            bolt_id: 48,
+            _reserved: 49,
+            torque_ftlb: 50.0,
+        };
+        let mut s = ProcessStats {
+            seq: 51,
+            t_ns: 52,
+            pid: 53,
+            role: 54,
+            received: 55,
+            published: 56,
+            dropped: 57,
+            invalid: 58,
+            restarts: 59,
+            latency_p50_ns: 60,
+            latency_p99_ns: 61,
+            latency_p999_ns: 62,
+            latency_max_ns: 63,
+            latency_count: 64,
+            flags: 65,
+            _reserved: 66,
+            ..Default::default()
+        };
+        s.set_name("estimator");
+        assert_eq!(ours(&a), reference(&a));
+        assert_eq!(ours(&h), reference(&h));
+        assert_eq!(ours(&p), reference(&p));
+        assert_eq!(ours(&t), reference(&t));
+        assert_eq!(ours(&b), reference(&b));
+        assert_eq!(ours(&tt), reference(&tt));
+        assert_eq!(ours(&bt), reference(&bt));
+        assert_eq!(ours(&s), reference(&s));
+        // Every type with a layout is covered above.
+        assert_eq!(layout::layouts().len(), 8);
+        assert_eq!(decode_fixed::<BoltStatus>("b", &ours(&b)), Ok(b));
+    }
+
+    #[derive(serde::Serialize)]
+    struct Sweep {
+        header: SweepHeader,
+        points: Vec<ImpedancePoint>,
+    }
+
+    #[test]
+    fn a_sweep_is_header_count_padding_points_as_cdr_says() {
+        let header = SweepHeader {
+            seq: 3,
+            bolt_id: 2,
+            n_points: 2,
+            ..Default::default()
+        };
+        for n in [0usize, 1, 2, 5] {
+            let points: Vec<ImpedancePoint> = (0..n)
+                .map(|i| ImpedancePoint {
+                    freq_hz: i as f64,
+                    z_re_ohm: -(i as f64),
+                    z_im_ohm: 0.5,
+                })
+                .collect();
+            let mut o = Vec::new();
+            encode_sweep(&header, &points, &mut o);
+            let r = reference(&Sweep {
+                header,
+                points: points.clone(),
+            });
+            assert_eq!(o, r, "{n} points");
+            assert_eq!(o.len(), if n == 0 { 64 } else { 68 + 24 * n });
+            assert_eq!(decode_sweep(&o), Ok((header, points)));
+        }
+    }
+
+    #[test]
+    fn bad_cdr_names_the_byte() {
+        assert_eq!(
+            decode_fixed::<AccelSample>("a", &[0, 0, 0, 0])
+                .unwrap_err()
+                .to_string(),
+            "CDR encapsulation at byte 0 is 00 00 00 00, expected 00 01 00 00 (little-endian plain CDR)"
+        );
+        let e = decode_fixed::<AccelSample>("hubwatch.AccelSample.v1", &[0, 1, 0, 0, 9]);
+        assert_eq!(
+            e.unwrap_err().to_string(),
+            "hubwatch.AccelSample.v1: 5 bytes of CDR, expected 36 (4 + 32)"
+        );
+        let mut o = Vec::new();
+        encode_sweep(
+            &SweepHeader::default(),
+            &[ImpedancePoint::default()],
+            &mut o,
+        );
+        o[60..64].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert_eq!(
+            decode_sweep(&o).unwrap_err().to_string(),
+            "sweep: 92 bytes of CDR, but the point count at byte 60 says 4294967295 point(s) \
+             (103079215148 bytes)"
+        );
+        assert!(decode_sweep(&o[..63]).is_err());
+    }
+}
