@@ -24,8 +24,10 @@ pub enum ServiceKind {
 }
 
 impl ServiceKind {
-    /// The kind of a service name, or `None` for a name outside the contract.
+    /// The kind of a service name (`hubwatch/tip` or `/hubwatch/tip`), or `None` for a name
+    /// outside the contract.
     pub fn from_name(name: &str) -> Option<ServiceKind> {
+        let name = service::normalize(name);
         let id_ok = |rest: &str| !rest.is_empty() && rest.parse::<u32>().is_ok();
         if let Some(rest) = name.strip_prefix(service::ACCEL_PREFIX) {
             return id_ok(rest).then_some(ServiceKind::Accel);
@@ -116,6 +118,15 @@ mod tests {
             ServiceKind::from_name("hubwatch/stats"),
             Some(ServiceKind::Stats)
         );
+        assert_eq!(
+            ServiceKind::from_name("/hubwatch/impedance/29"),
+            Some(ServiceKind::Impedance)
+        );
+        assert_eq!(
+            ServiceKind::from_name("/hubwatch/tip"),
+            Some(ServiceKind::Tip)
+        );
+        assert_eq!(ServiceKind::from_name("//hubwatch/tip"), None);
         assert_eq!(ServiceKind::from_name("hubwatch/accel/"), None);
         assert_eq!(ServiceKind::from_name("hubwatch/accel/x"), None);
         assert_eq!(ServiceKind::from_name("hubwatch/nothing"), None);

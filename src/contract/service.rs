@@ -24,6 +24,12 @@ pub fn accel(sensor_id: u32) -> String {
     format!("{ACCEL_PREFIX}{sensor_id}")
 }
 
+/// A service name as iceoryx2 knows it: one leading `/` (the ROS 2 and Foxglove spelling,
+/// `/hubwatch/tip`) is dropped, so both spellings name the same service everywhere.
+pub fn normalize(name: &str) -> &str {
+    name.strip_prefix('/').unwrap_or(name)
+}
+
 /// The name of the sweep service of one bolt.
 pub fn impedance(bolt_id: u32) -> String {
     format!("{IMPEDANCE_PREFIX}{bolt_id}")

@@ -7,5 +7,7 @@
 pub mod cdr;
 pub mod launch;
 pub mod mcap;
+#[cfg(test)]
+pub mod props;
 pub mod sweep_csv;
 pub mod tip_csv;

@@ -119,12 +119,41 @@ pub fn write_truth_csv(
     body().map_err(io(path))
 }
 
+/// The columns replay and `estimate` read from a tip CSV, with the line of each sample.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AccelCsv {
+    /// `accel_mps2`, one per data line.
+    pub accel: Vec<f64>,
+    /// `t_s`, when the file has the column.
+    pub times: Option<Vec<f64>>,
+    /// The 1-based line of each sample, for errors.
+    pub lines: Vec<usize>,
+}
+
 /// Reads the `accel_mps2` column (and `t_s` if present) of a tip CSV.
 ///
 /// # Errors
 /// [`TipCsvError`] naming the file, and the line for a malformed one.
 pub fn read_accel_csv(path: &Path) -> Result<(Vec<f64>, Option<Vec<f64>>), TipCsvError> {
+    let c = read_accel_csv_lines(path)?;
+    Ok((c.accel, c.times))
+}
+
+/// Reads a tip CSV keeping each sample's line (see [`parse_accel_csv`]).
+///
+/// # Errors
+/// [`TipCsvError`] naming the file, and the line for a malformed one.
+pub fn read_accel_csv_lines(path: &Path) -> Result<AccelCsv, TipCsvError> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
+    parse_accel_csv(path, &text)
+}
+
+/// Parses tip CSV `text` (read from `path`, which names it in errors). Memory is bounded by
+/// the text: one value (two with `t_s`) and one line number per line.
+///
+/// # Errors
+/// [`TipCsvError`] naming the file, and the line for a malformed one.
+pub fn parse_accel_csv(path: &Path, text: &str) -> Result<AccelCsv, TipCsvError> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -144,6 +173,7 @@ pub fn read_accel_csv(path: &Path) -> Result<(Vec<f64>, Option<Vec<f64>>), TipCs
     let col_t = names.iter().position(|n| *n == "t_s");
     let mut accel = Vec::new();
     let mut times = Vec::new();
+    let mut at = Vec::new();
     for (i, line) in lines {
         // No per-line allocation: walk the fields once, parse only the columns we need.
         let (mut n_fields, mut a, mut t) = (0usize, None, None);
@@ -173,11 +203,16 @@ pub fn read_accel_csv(path: &Path) -> Result<(Vec<f64>, Option<Vec<f64>>), TipCs
             });
         }
         accel.push(a.unwrap_or(f64::NAN));
+        at.push(i + 1);
         if let Some(v) = t {
             times.push(v);
         }
     }
-    Ok((accel, col_t.map(|_| times)))
+    Ok(AccelCsv {
+        accel,
+        times: col_t.map(|_| times),
+        lines: at,
+    })
 }
 
 /// One row of an estimate CSV.

@@ -23,6 +23,7 @@ pub mod error;
 pub mod hz;
 pub mod publish;
 pub mod record;
+pub mod record_sink;
 pub mod replay;
 pub mod replayer;
 

@@ -31,6 +31,8 @@ pub struct Replayed {
     pub sweeps: u64,
     /// Seconds from the first message to the last.
     pub took_s: f64,
+    /// Gaps in the input longer than `--max-gap-s`, shortened to it.
+    pub gaps_shortened: u64,
 }
 
 /// The publishers of a replay, one per service its messages go to.
@@ -50,6 +52,7 @@ impl Replayer {
                 continue;
             }
             let kind = ServiceKind::from_name(&r.service).ok_or_else(|| {
+                // (`from_name` accepts `/hubwatch/...`; recordings keep the iceoryx2 spelling.)
                 ToolError::Input(format!("{} is not a hubwatch service", r.service))
             })?;
             let qos = kind.qos(cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
@@ -113,7 +116,7 @@ impl Replayer {
         &self,
         node: &IoxNode,
         items: &[Recorded],
-        schedule: Schedule,
+        mut schedule: Schedule,
     ) -> Result<Replayed, ToolError> {
         let mut done = Replayed::default();
         let start = now_ns();
@@ -158,6 +161,7 @@ impl Replayer {
             }
         }
         done.took_s = now_ns().saturating_sub(start) as f64 * 1e-9;
+        done.gaps_shortened = schedule.shortened;
         Ok(done)
     }
 }

@@ -43,22 +43,52 @@ pub struct ReplayArgs {
     /// publisher's memory, so a slow reader needs it alive), s.
     #[arg(long, default_value_t = 1.0)]
     pub linger_s: f64,
+    /// Leave out bad messages (time going back, non-finite or implausible values, wrong ids,
+    /// seq going back), counted, instead of refusing the whole input.
+    #[arg(long)]
+    pub skip_bad: bool,
+    /// Largest plausible |acceleration|, m/s²: samples beyond it are bad.
+    #[arg(long, default_value_t = 2000.0)]
+    pub max_accel_mps2: f64,
+    /// Longest wait between two messages, s: longer gaps in the input are shortened to it
+    /// (and counted), so a stamp far in the future never hangs replay.
+    #[arg(long, default_value_t = 5.0)]
+    pub max_gap_s: f64,
+    /// Accept a recording that ends inside a record (a killed recorder's `.partial` file, a
+    /// full disk): replay the messages of its complete chunks. CRC and length errors are
+    /// refused all the same.
+    #[arg(long)]
+    pub partial: bool,
     /// Which set.
     #[command(flatten)]
     pub set: SetArgs,
 }
 
 impl ReplayArgs {
-    /// The messages to publish, read and checked in full, and the recording's count of output
-    /// messages (not replayed).
+    /// The messages to publish, read and checked in full, the recording's count of output
+    /// messages (not replayed) and the count of bad messages left out.
     ///
     /// # Errors
     /// Bad files, naming file and position.
-    pub fn load(&self, sensor_id: u32, rate_hz: f64) -> anyhow::Result<(Vec<Recorded>, u64)> {
+    pub fn load(&self, sensor_id: u32, rate_hz: f64) -> anyhow::Result<(Vec<Recorded>, u64, u64)> {
+        let checks = replay::Checks {
+            max_accel_mps2: self.max_accel_mps2,
+            skip_bad: self.skip_bad,
+        };
         if let Some(r) = &self.recording {
-            let rec = read_recording(r)?;
-            replay::check_inputs(&r.display().to_string(), &rec.inputs)?;
-            return Ok((rec.inputs, rec.outputs));
+            let rec = read_recording(r, self.partial)?;
+            if let Some(t) = &rec.truncated {
+                eprintln!(
+                    "replay: {} ends at byte {} inside a record ({}); replaying the {} input \
+                     message(s) of its complete chunks",
+                    r.display(),
+                    t.at_byte,
+                    t.reason,
+                    rec.inputs.len()
+                );
+            }
+            let c = replay::check_inputs(&r.display().to_string(), rec.inputs, checks)?;
+            return Ok((c.items, rec.outputs, c.skipped));
         }
         let items = replay::csv_items(
             self.tip_csv.as_deref(),
@@ -66,8 +96,9 @@ impl ReplayArgs {
             sensor_id,
             rate_hz,
             self.sweep_period_s,
+            checks,
         )?;
-        Ok((items, 0))
+        Ok((items.items, 0, items.skipped))
     }
 
     /// Publishes everything, paced, then checks that every message read was published.
@@ -76,7 +107,8 @@ impl ReplayArgs {
     /// Bad input, transport failures, no subscriber in time, or a count mismatch.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         let cfg = self.set.load()?;
-        let (items, outputs) = self.load(cfg.stream.sensor_id, cfg.stream.accel_rate_hz)?;
+        let (items, outputs, skipped) =
+            self.load(cfg.stream.sensor_id, cfg.stream.accel_rate_hz)?;
         let Some(first) = items.first() else {
             bail!("nothing to replay: no accel or sweep messages in the input");
         };
@@ -92,7 +124,7 @@ impl ReplayArgs {
             replayer.services(),
             self.speed
         );
-        let schedule = Schedule::new(now_ns(), first.t_orig_ns, self.speed);
+        let schedule = Schedule::new(now_ns(), first.t_orig_ns, self.speed, self.max_gap_s);
         let done = replayer.run(&node, &items, schedule)?;
         signal::sleep(
             &node,
@@ -108,6 +140,14 @@ impl ReplayArgs {
             done.sweeps,
             done.took_s
         )?;
+        if skipped > 0 || done.gaps_shortened > 0 {
+            writeln!(
+                out,
+                "left out {skipped} bad message(s) (--skip-bad); shortened {} gap(s) to \
+                 --max-gap-s {} s",
+                done.gaps_shortened, self.max_gap_s
+            )?;
+        }
         if done.published != items.len() as u64 {
             bail!(
                 "count check failed: read {}, published {}",

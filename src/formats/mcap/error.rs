@@ -23,7 +23,7 @@ pub enum McapError {
     },
     /// A record could not be read: truncation, a CRC mismatch, a bad length.
     #[error(
-        "{path}: corrupt or truncated MCAP at message {message} ({read} messages read, file {file_bytes} bytes): {reason}"
+        "{path}: corrupt or truncated MCAP at message {message} (byte {at_byte} of {file_bytes}, {read} messages read): {reason}"
     )]
     Corrupt {
         /// The file.
@@ -32,6 +32,8 @@ pub enum McapError {
         message: u64,
         /// Messages read before it.
         read: u64,
+        /// How far reading had got, bytes: the record at fault ends at or before this.
+        at_byte: u64,
         /// Size of the file, bytes.
         file_bytes: u64,
         /// What the MCAP reader said.

@@ -1,18 +1,28 @@
-//! How one hubwatch message becomes MCAP bytes and back: the channel's encodings, its schema
-//! (name and data), and the payload codec per [`ServiceKind`]. The writer and the reader both
+//! How one hubwatch message becomes MCAP bytes and back: the channel's encodings (round-1 raw
+//! bytes, or CDR with ros2msg schemas), its topic and schema (name and data), and the payload codec per [`ServiceKind`]. The writer and the reader both
 //! go through here, so the two cannot disagree.
 
 use crate::contract::{
     AccelSample, BoltStatus, BoltTruth, ImpedancePoint, ProcessStats, ServiceKind, SweepHeader,
-    TipEstimate, TipTruth, type_name_of,
+    TipEstimate, TipTruth, schema, type_name_of,
 };
+use crate::formats::cdr;
 
 /// Message encoding of every hubwatch channel in the round-1 layout.
 pub const MESSAGE_ENCODING: &str = "hubwatch-raw-le";
 /// Schema encoding of the round-1 layout: the contract layout of the type as JSON.
 pub const SCHEMA_ENCODING: &str = "hubwatch-layout-json";
-/// MCAP profile written in the header.
+/// Message encoding of the standard layout (what `ros2 bag record -s mcap` writes).
+pub const CDR_ENCODING: &str = "cdr";
+/// Schema encoding of the standard layout.
+pub const ROS2MSG_ENCODING: &str = "ros2msg";
+/// MCAP profile written in the header of a round-1 recording.
 pub const PROFILE: &str = "hubwatch";
+/// MCAP profile written in the header of a CDR recording (readable by ROS 2 tools).
+pub const ROS2_PROFILE: &str = "ros2";
+/// Channel metadata key holding the contract type name (`hubwatch.BoltStatus.v1`): the ROS 2
+/// schema name has no version, this does.
+pub const TYPE_KEY: &str = "hubwatch.type";
 
 /// Bytes of a sweep's header in a message.
 pub const HEADER_SIZE: usize = size_of::<SweepHeader>();
@@ -23,8 +33,10 @@ pub const POINT_SIZE: usize = size_of::<ImpedancePoint>();
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Encoding {
-    /// The shared-memory bytes as they are (`hubwatch-raw-le` / `hubwatch-layout-json`).
+    /// The shared-memory bytes as they are (`hubwatch-raw-le` / `hubwatch-layout-json`), round 1.
     RawLe,
+    /// Plain CDR with ROS 2 message schemas (`cdr` / `ros2msg`), [`crate::formats::cdr`].
+    Cdr,
 }
 
 impl Encoding {
@@ -32,6 +44,7 @@ impl Encoding {
     pub fn message_encoding(self) -> &'static str {
         match self {
             Encoding::RawLe => MESSAGE_ENCODING,
+            Encoding::Cdr => CDR_ENCODING,
         }
     }
 
@@ -39,18 +52,54 @@ impl Encoding {
     pub fn schema_encoding(self) -> &'static str {
         match self {
             Encoding::RawLe => SCHEMA_ENCODING,
+            Encoding::Cdr => ROS2MSG_ENCODING,
+        }
+    }
+
+    /// The MCAP header profile.
+    pub fn profile(self) -> &'static str {
+        match self {
+            Encoding::RawLe => PROFILE,
+            Encoding::Cdr => ROS2_PROFILE,
         }
     }
 
     /// The encoding a channel declares, if hubwatch knows it.
     pub fn of_channel(message_encoding: &str, schema_encoding: &str) -> Option<Encoding> {
-        [Encoding::RawLe].into_iter().find(|e| {
+        [Encoding::RawLe, Encoding::Cdr].into_iter().find(|e| {
             e.message_encoding() == message_encoding && e.schema_encoding() == schema_encoding
         })
     }
+
+    /// The topic of service `name` (`/hubwatch/tip` for CDR, as ROS 2 writes topics).
+    pub fn topic(self, name: &str) -> String {
+        match self {
+            Encoding::RawLe => name.to_string(),
+            Encoding::Cdr => format!("/{}", crate::contract::service::normalize(name)),
+        }
+    }
+
+    /// The schema name of a service kind's channel in this encoding.
+    pub fn schema_name(self, kind: ServiceKind) -> String {
+        match self {
+            Encoding::RawLe => type_of(kind).0.to_string(),
+            Encoding::Cdr => match kind {
+                ServiceKind::Impedance => schema::SWEEP_ROS_NAME.to_string(),
+                _ => schema::ros_name(rust_name(type_of(kind).0)),
+            },
+        }
+    }
 }
 
-/// The schema (type) name and fixed payload size of a service kind; sweeps report the header.
+/// `hubwatch.AccelSample.v1` → `AccelSample`.
+fn rust_name(type_name: &str) -> &str {
+    type_name
+        .strip_prefix("hubwatch.")
+        .and_then(|s| s.split('.').next())
+        .unwrap_or("")
+}
+
+/// The contract type name and fixed payload size of a service kind; sweeps report the header.
 pub fn type_of(kind: ServiceKind) -> (&'static str, usize) {
     match kind {
         ServiceKind::Accel => (type_name_of::<AccelSample>(), size_of::<AccelSample>()),
@@ -63,15 +112,13 @@ pub fn type_of(kind: ServiceKind) -> (&'static str, usize) {
     }
 }
 
-/// The schema data of a type in `encoding`: for [`Encoding::RawLe`] its layout from the
-/// contract as JSON (a sweep's schema holds both the header and the point layout).
-pub fn schema_data(encoding: Encoding, type_name: &str) -> Vec<u8> {
+/// The schema data of a service kind's channel in `encoding`: for [`Encoding::RawLe`] its
+/// layout from the contract as JSON (a sweep's schema holds both the header and the point
+/// layout), for [`Encoding::Cdr`] its ROS 2 message definition with dependencies.
+pub fn schema_data(encoding: Encoding, kind: ServiceKind) -> Vec<u8> {
+    let rust = rust_name(type_of(kind).0);
     match encoding {
         Encoding::RawLe => {
-            let rust = type_name
-                .strip_prefix("hubwatch.")
-                .and_then(|s| s.split('.').next())
-                .unwrap_or("");
             let layouts: Vec<_> = crate::contract::layout::layouts()
                 .into_iter()
                 .filter(|l| {
@@ -83,14 +130,27 @@ pub fn schema_data(encoding: Encoding, type_name: &str) -> Vec<u8> {
             // the file less self-describing, never unreadable.
             serde_json::to_vec(&layouts).unwrap_or_default()
         }
+        Encoding::Cdr => {
+            let name = if kind == ServiceKind::Impedance {
+                schema::SWEEP
+            } else {
+                rust
+            };
+            schema::ros2msg_schema(name)
+                .unwrap_or_default()
+                .into_bytes()
+        }
     }
 }
 
 /// Encodes a fixed-size message into `out` (cleared first).
 pub fn encode_fixed<T: bytemuck::Pod>(encoding: Encoding, m: &T, out: &mut Vec<u8>) {
-    out.clear();
     match encoding {
-        Encoding::RawLe => out.extend_from_slice(bytemuck::bytes_of(m)),
+        Encoding::RawLe => {
+            out.clear();
+            out.extend_from_slice(bytemuck::bytes_of(m));
+        }
+        Encoding::Cdr => cdr::encode_fixed(m, out),
     }
 }
 
@@ -102,12 +162,13 @@ pub fn encode_sweep(
     points: &[ImpedancePoint],
     out: &mut Vec<u8>,
 ) {
-    out.clear();
     match encoding {
         Encoding::RawLe => {
+            out.clear();
             out.extend_from_slice(bytemuck::bytes_of(header));
             out.extend_from_slice(bytemuck::cast_slice(points));
         }
+        Encoding::Cdr => cdr::encode_sweep(header, points, out),
     }
 }
 
@@ -122,14 +183,41 @@ pub enum Decoded {
     Output,
 }
 
-/// Decodes `data` as a message of `kind`; `Err` says what size was expected.
+/// Decodes `data` as a message of `kind`; `Err` says what was wrong.
 ///
 /// # Errors
-/// A payload whose size does not fit the type: the text says what it should have been.
+/// A payload whose size (or CDR header, or sweep count) does not fit the type.
 pub fn decode(encoding: Encoding, kind: ServiceKind, data: &[u8]) -> Result<Decoded, String> {
     match encoding {
         Encoding::RawLe => decode_raw(kind, data),
+        Encoding::Cdr => decode_cdr(kind, data).map_err(|e| e.to_string()),
     }
+}
+
+fn decode_cdr(kind: ServiceKind, data: &[u8]) -> Result<Decoded, cdr::CdrError> {
+    let (name, _) = type_of(kind);
+    Ok(match kind {
+        ServiceKind::Accel => Decoded::Accel(cdr::decode_fixed(name, data)?),
+        ServiceKind::Impedance => {
+            let (h, p) = cdr::decode_sweep(data)?;
+            Decoded::Sweep(h, p)
+        }
+        ServiceKind::Tip => {
+            cdr::decode_fixed::<TipEstimate>(name, data).map(|_| Decoded::Output)?
+        }
+        ServiceKind::Bolts => {
+            cdr::decode_fixed::<BoltStatus>(name, data).map(|_| Decoded::Output)?
+        }
+        ServiceKind::TruthTip => {
+            cdr::decode_fixed::<TipTruth>(name, data).map(|_| Decoded::Output)?
+        }
+        ServiceKind::TruthBolts => {
+            cdr::decode_fixed::<BoltTruth>(name, data).map(|_| Decoded::Output)?
+        }
+        ServiceKind::Stats => {
+            cdr::decode_fixed::<ProcessStats>(name, data).map(|_| Decoded::Output)?
+        }
+    })
 }
 
 fn decode_raw(kind: ServiceKind, data: &[u8]) -> Result<Decoded, String> {

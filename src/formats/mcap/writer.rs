@@ -1,18 +1,21 @@
-//! Writing a recording: one channel per service ([`McapWriter::add_service`]), each message with
-//! its receipt time, its acquisition stamp and the low bits of its `seq` (layout in
+//! Writing a recording: one channel per service ([`McapWriter::add_service`]), metadata and
+//! attachments, each message with its receipt time, its acquisition stamp and the low bits of its `seq` (layout in
 //! [`super`]). Payload bytes go through [`super::layout`]; a reused buffer keeps the
 //! per-message path free of allocation once it has grown to the largest message.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
-use std::path::Path;
 
 use ::mcap::records::MessageHeader;
 
 use super::error::McapError;
-use super::layout::{Encoding, PROFILE, encode_fixed, encode_sweep, schema_data, type_of};
+use super::layout::{Encoding, TYPE_KEY, encode_fixed, encode_sweep, schema_data, type_of};
 use crate::contract::{ImpedancePoint, ServiceKind, SweepHeader};
+
+/// Uncompressed bytes per chunk: a killed recorder loses at most the chunk being written
+/// (and [`McapWriter::flush`] closes one early).
+pub const CHUNK_BYTES: u64 = 256 << 10;
 
 /// A channel of the file: one service.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,7 +36,8 @@ impl Channel {
 pub struct Stamps {
     /// The message's `seq` (the record keeps its low 32 bits).
     pub seq: u64,
-    /// When the recorder received it, CLOCK_MONOTONIC ns.
+    /// When the recorder received it: CLOCK_REALTIME ns in a CDR recording (what viewers put
+    /// on their timeline), CLOCK_MONOTONIC ns in a round-1 one.
     pub log_time_ns: u64,
     /// Its own acquisition stamp, CLOCK_MONOTONIC ns.
     pub publish_time_ns: u64,
@@ -48,11 +52,12 @@ pub struct McapWriter<W: Write + Seek = BufWriter<File>> {
 }
 
 impl McapWriter<BufWriter<File>> {
-    /// Creates (truncates) `path` and writes the MCAP header.
+    /// Creates (truncates) `path` and writes the MCAP header: for tests and tools that make
+    /// scratch files; `record` writes through [`super::output`] instead.
     ///
     /// # Errors
     /// The file cannot be created, or the header cannot be written.
-    pub fn create(path: &Path, encoding: Encoding) -> Result<Self, McapError> {
+    pub fn create(path: &std::path::Path, encoding: Encoding) -> Result<Self, McapError> {
         let name = path.display().to_string();
         let file = File::create(path).map_err(|source| McapError::Io {
             path: name.clone(),
@@ -70,7 +75,8 @@ impl<W: Write + Seek> McapWriter<W> {
     pub fn new(w: W, name: &str, encoding: Encoding) -> Result<Self, McapError> {
         let inner = ::mcap::WriteOptions::new()
             .compression(Some(::mcap::Compression::Zstd))
-            .profile(PROFILE)
+            .chunk_size(Some(CHUNK_BYTES))
+            .profile(encoding.profile())
             .library(concat!("hubwatch ", env!("CARGO_PKG_VERSION")))
             .create(w)
             .map_err(|source| McapError::Write {
@@ -92,28 +98,66 @@ impl<W: Write + Seek> McapWriter<W> {
         }
     }
 
-    /// Adds the channel of service `name` (of `kind`) with its schema.
+    /// Adds the channel of service `name` (of `kind`) with its schema; its topic is
+    /// `/hubwatch/...` in a CDR recording.
     ///
     /// # Errors
     /// The writer fails.
     pub fn add_service(&mut self, name: &str, kind: ServiceKind) -> Result<Channel, McapError> {
-        let (type_name, _) = type_of(kind);
         let e = self.encoding;
-        let schema = self
+        let data = schema_data(e, kind);
+        let r = self
             .inner
-            .add_schema(type_name, e.schema_encoding(), &schema_data(e, type_name))
-            .map_err(|s| McapError::Write {
-                path: self.path.clone(),
-                source: s,
-            })?;
-        let id = self
+            .add_schema(&e.schema_name(kind), e.schema_encoding(), &data);
+        let schema = r.map_err(self.err())?;
+        let mut meta = BTreeMap::new();
+        if e == Encoding::Cdr {
+            meta.insert(TYPE_KEY.to_string(), type_of(kind).0.to_string());
+        }
+        let r = self
             .inner
-            .add_channel(schema, name, e.message_encoding(), &BTreeMap::new())
-            .map_err(|s| McapError::Write {
-                path: self.path.clone(),
-                source: s,
-            })?;
+            .add_channel(schema, &e.topic(name), e.message_encoding(), &meta);
+        let id = r.map_err(self.err())?;
         Ok(Channel { id, kind })
+    }
+
+    /// Writes a metadata record `name` with `entries`.
+    ///
+    /// # Errors
+    /// The writer fails.
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), McapError> {
+        let m = ::mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: entries,
+        };
+        let r = self.inner.write_metadata(&m);
+        r.map_err(self.err())
+    }
+
+    /// Attaches a file's bytes (the calibration in use) as `name`, stamped `time_ns`.
+    ///
+    /// # Errors
+    /// The writer fails.
+    pub fn attach(
+        &mut self,
+        name: &str,
+        media_type: &str,
+        data: &[u8],
+        time_ns: u64,
+    ) -> Result<(), McapError> {
+        let a = ::mcap::Attachment {
+            log_time: time_ns,
+            create_time: time_ns,
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data: std::borrow::Cow::Borrowed(data),
+        };
+        let r = self.inner.attach(&a);
+        r.map_err(self.err())
     }
 
     fn header(channel: Channel, s: Stamps) -> MessageHeader {
@@ -143,6 +187,29 @@ impl<W: Write + Seek> McapWriter<W> {
         r.map_err(self.err())
     }
 
+    /// Writes one fixed-size message given as its wire bytes (as [`Self::write_fixed`] would
+    /// encode the value they are).
+    ///
+    /// # Errors
+    /// The writer fails.
+    pub fn write_bytes(
+        &mut self,
+        channel: Channel,
+        stamps: Stamps,
+        bytes: &[u8],
+    ) -> Result<(), McapError> {
+        self.buf.clear();
+        if self.encoding == Encoding::Cdr {
+            self.buf
+                .extend_from_slice(&crate::formats::cdr::ENCAPSULATION);
+        }
+        self.buf.extend_from_slice(bytes);
+        let r = self
+            .inner
+            .write_to_known_channel(&Self::header(channel, stamps), &self.buf);
+        r.map_err(self.err())
+    }
+
     /// Writes one sweep on `channel`.
     ///
     /// # Errors
@@ -161,13 +228,24 @@ impl<W: Write + Seek> McapWriter<W> {
         r.map_err(self.err())
     }
 
-    /// Writes the summary and footer; the file is complete after this.
+    /// Closes the chunk in progress and flushes it to the file: everything written so far is
+    /// then readable from a partial file (`replay --partial`).
     ///
     /// # Errors
     /// The writer fails.
-    pub fn finish(mut self) -> Result<(), McapError> {
+    pub fn flush(&mut self) -> Result<(), McapError> {
+        let r = self.inner.flush();
+        r.map_err(self.err())
+    }
+
+    /// Writes the summary and footer; the stream is complete after this. Returns the stream.
+    ///
+    /// # Errors
+    /// The writer fails.
+    pub fn finish(mut self) -> Result<W, McapError> {
         let r = self.inner.finish();
-        r.map(|_| ()).map_err(self.err())
+        r.map_err(self.err())?;
+        Ok(self.inner.into_inner())
     }
 }
 
@@ -179,9 +257,15 @@ mod tests {
 
     #[test]
     fn what_is_written_reads_back_bit_for_bit_in_order() {
+        for e in [Encoding::RawLe, Encoding::Cdr] {
+            round_trip(e);
+        }
+    }
+
+    fn round_trip(e: Encoding) {
         let mut cur = std::io::Cursor::new(Vec::new());
         {
-            let mut w = McapWriter::new(&mut cur, "mem", Encoding::RawLe).unwrap();
+            let mut w = McapWriter::new(&mut cur, "mem", e).unwrap();
             let a = w
                 .add_service("hubwatch/accel/0", ServiceKind::Accel)
                 .unwrap();
@@ -224,7 +308,8 @@ mod tests {
             w.write_sweep(z, st, &h, &p).unwrap();
             w.finish().unwrap();
         }
-        let rec = Recording::from_bytes("mem", cur.get_ref()).unwrap();
+        let rec = Recording::from_bytes("mem", cur.get_ref(), false).unwrap();
+        assert_eq!(rec.encoding, Some(e));
         assert_eq!(rec.outputs, 100);
         assert_eq!(rec.inputs.len(), 101);
         for (k, r) in rec.inputs.iter().take(100).enumerate() {
@@ -240,6 +325,7 @@ mod tests {
             panic!()
         };
         assert_eq!((h.seq, h.bolt_id, p.len(), p[0].z_im_ohm), (3, 4, 1, 7.0));
+        assert_eq!(rec.inputs[100].service, "hubwatch/impedance/4");
     }
 
     #[test]
@@ -262,20 +348,25 @@ mod tests {
         }
         let bytes = cur.into_inner();
         // Cut inside the first chunk: nothing can be read.
-        let e = Recording::from_bytes("x.mcap", &bytes[..60]).unwrap_err();
+        let e = Recording::from_bytes("x.mcap", &bytes[..60], false).unwrap_err();
         assert!(
-            e.to_string()
-                .starts_with("x.mcap: corrupt or truncated MCAP at message 1 (0 messages read"),
+            e.to_string().starts_with(
+                "x.mcap: corrupt or truncated MCAP at message 1 (byte 60 of 60, 0 messages read"
+            ),
             "{e}"
         );
         // Cut after the chunk (in the summary): every message was read, then the file ends.
-        let e = Recording::from_bytes("x.mcap", &bytes[..bytes.len() - 10]).unwrap_err();
-        assert!(
-            e.to_string()
-                .starts_with("x.mcap: corrupt or truncated MCAP at message 11 (10 messages read"),
-            "{e}"
+        let n = bytes.len() - 10;
+        let e = Recording::from_bytes("x.mcap", &bytes[..n], false).unwrap_err();
+        let want = format!(
+            "x.mcap: corrupt or truncated MCAP at message 11 (byte {n} of {n}, 10 messages read): \
+             MCAP file ended in the middle of a record; `--partial` replays the 10 message(s) before it"
         );
-        let e = Recording::from_bytes("y.mcap", b"not mcap at all").unwrap_err();
+        assert!(e.to_string().starts_with(&want), "{e}");
+        let rec = Recording::from_bytes("x.mcap", &bytes[..n], true).unwrap();
+        assert_eq!(rec.inputs.len(), 10);
+        assert_eq!(rec.truncated.unwrap().at_byte, n as u64);
+        let e = Recording::from_bytes("y.mcap", b"not mcap at all", false).unwrap_err();
         assert!(e.to_string().starts_with("y.mcap: "), "{e}");
     }
 }
