@@ -825,8 +825,11 @@ fn python_publisher_replaces_sensor_sim_in_up_with_a_recorder_in_the_set() {
         .unwrap()
         .map(|m| {
             let m = m.unwrap();
-            assert_eq!(m.channel.topic, "hubwatch/accel/0");
-            u64::from_le_bytes(m.data[..8].try_into().unwrap())
+            // A standard CDR recording: ROS 2 topic spelling, the CDR header, then the bytes.
+            assert_eq!(m.channel.topic, "/hubwatch/accel/0");
+            assert_eq!(m.channel.message_encoding, "cdr");
+            assert_eq!(m.data[..4], [0, 1, 0, 0]);
+            u64::from_le_bytes(m.data[4..12].try_into().unwrap())
         })
         .collect();
     assert_eq!(seqs, (0..N as u64).collect::<Vec<_>>(), "recorded seqs");

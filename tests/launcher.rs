@@ -637,7 +637,9 @@ fn record_and_hz_on_bolts_see_one_gap_free_stream_for_all_bolts() {
         .unwrap()
         .map(|m| {
             let m = m.unwrap();
-            let b: hubwatch::contract::BoltStatus = bytemuck::pod_read_unaligned(&m.data);
+            // A CDR message: the little-endian encapsulation header, then the wire bytes.
+            assert_eq!(m.data[..4], [0, 1, 0, 0], "CDR header");
+            let b: hubwatch::contract::BoltStatus = bytemuck::pod_read_unaligned(&m.data[4..]);
             (b.seq, b.bolt_id)
         })
         .collect();
