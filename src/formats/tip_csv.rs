@@ -391,6 +391,7 @@ mod tests {
                     velocity_mps: -0.1 * i as f64,
                     sigma_m: 2e-4,
                     innovation_mps2: f64::MIN_POSITIVE * i as f64,
+                    innovation_var: 1.0,
                 },
                 flags: [0, 1, 12, 0, 4_000_000_000][i],
             })

@@ -24,6 +24,8 @@ pub struct DmAkf {
     gamma: DVector<f64>,
     a_a: DMatrix<f64>,
     h_acc: DVector<f64>,
+    /// The accelerometer innovation's steady-state variance, (m/s²)².
+    s_acc: f64,
     d_a: DVector<f64>,
     v_a: DVector<f64>,
     /// d_a·K and v_a·K for the two innovations.
@@ -79,6 +81,7 @@ impl DmAkf {
         let (p, residual) = solve_dare(model, &a_a, &q_a, &h, &r)?;
         let p = (&p + p.transpose()) * 0.5;
         let s = &h * &p * h.transpose() + &r;
+        let s_acc = s[(0, 0)];
         let s_inv = s.try_inverse().ok_or(KalmanError::DareDiverged)?;
         let k = &p * h.transpose() * s_inv;
         let phi = &a_a * (DMatrix::identity(na, na) - &k * &h);
@@ -96,6 +99,7 @@ impl DmAkf {
             gamma,
             a_a,
             h_acc: h.row(0).transpose(),
+            s_acc,
             d_k: [dk[(0, 0)], dk[(0, 1)]],
             v_k: [vk[(0, 0)], vk[(0, 1)]],
             k_acc: k.column(0).into_owned(),
@@ -192,6 +196,7 @@ impl TipFilter for DmAkf {
             velocity_mps: self.v_a.dot(&self.z) + self.v_k[0] * e_acc + self.v_k[1] * e_dummy,
             sigma_m: self.sigma_m,
             innovation_mps2: e_acc,
+            innovation_var: self.s_acc,
         };
         self.tmp.gemv(1.0, &self.phi, &self.z, 0.0);
         self.tmp.axpy(accel_mps2, &self.gamma, 1.0);
@@ -206,6 +211,7 @@ impl TipFilter for DmAkf {
             velocity_mps: self.v_a.dot(&self.z),
             sigma_m: self.sigma_m,
             innovation_mps2: 0.0,
+            innovation_var: self.s_acc,
         };
         self.tmp.gemv(1.0, &self.a_a, &self.z, 0.0);
         std::mem::swap(&mut self.z, &mut self.tmp);

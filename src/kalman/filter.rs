@@ -96,6 +96,10 @@ pub struct TipEstimate {
     pub sigma_m: f64,
     /// Innovation y − Cx⁻, m/s² (0 for a skipped sample).
     pub innovation_mps2: f64,
+    /// The innovation's predicted variance CP⁻Cᵀ + R, (m/s²)² (0 where the filter has none:
+    /// GDM's input estimate absorbs the whole innovation; TVKF skips). innovation²/this is the
+    /// NIS.
+    pub innovation_var: f64,
 }
 
 /// Counters a service reports in its heartbeat.

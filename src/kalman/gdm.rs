@@ -144,6 +144,7 @@ impl TipFilter for Gdm {
             velocity_mps: hp(&mut self.hp_v, self.v_row.dot(&self.x)),
             sigma_m: self.sigma_m,
             innovation_mps2: innovation,
+            innovation_var: 0.0,
         };
         self.tmp.gemv(1.0, &self.a_inv, &self.x, 0.0);
         self.tmp.axpy(accel_mps2, &self.b_inv, 1.0);
@@ -159,6 +160,7 @@ impl TipFilter for Gdm {
             velocity_mps: hp(&mut self.hp_v, self.v_row.dot(&self.x)),
             sigma_m: self.sigma_m,
             innovation_mps2: 0.0,
+            innovation_var: 0.0,
         };
         self.tmp.gemv(1.0, &self.a_d, &self.x, 0.0);
         std::mem::swap(&mut self.x, &mut self.tmp);

@@ -24,6 +24,7 @@ pub struct Sskf {
     d_k: f64,
     v_k: f64,
     sigma_m: f64,
+    s_inn: f64,
     x: DVector<f64>,
     tmp: DVector<f64>,
     counters: FilterCounters,
@@ -54,7 +55,9 @@ impl Sskf {
         let v_row = model.dm.v_row.transpose();
         let pct = &sol.p * &d_row;
         let p_post_dd = d_row.dot(&pct) - d_row.dot(&sol.k) * (c.dot(&pct));
+        let s_inn = c.dot(&(&sol.p * &c)) + model.r;
         Ok(Self {
+            s_inn,
             d_k: d_row.dot(&sol.k),
             v_k: v_row.dot(&sol.k),
             sigma_m: p_post_dd.max(0.0).sqrt(),
@@ -87,6 +90,7 @@ impl TipFilter for Sskf {
             velocity_mps: self.v_row.dot(&self.x) + self.v_k * innovation,
             sigma_m: self.sigma_m,
             innovation_mps2: innovation,
+            innovation_var: self.s_inn,
         };
         self.tmp.gemv(1.0, &self.phi, &self.x, 0.0);
         self.tmp.axpy(accel_mps2, &self.gamma, 1.0);
@@ -101,6 +105,7 @@ impl TipFilter for Sskf {
             velocity_mps: self.v_row.dot(&self.x),
             sigma_m: self.sigma_m,
             innovation_mps2: 0.0,
+            innovation_var: self.s_inn,
         };
         self.tmp.gemv(1.0, &self.a_d, &self.x, 0.0);
         std::mem::swap(&mut self.x, &mut self.tmp);

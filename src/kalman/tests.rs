@@ -374,3 +374,48 @@ fn the_foh_model_lowers_the_feedthrough_and_gdm_stays_zoh() {
     assert_eq!(gdm.effective_hold(), InputHold::Zoh);
     assert!(build(&gdm).is_ok());
 }
+
+#[test]
+fn nis_is_one_when_the_truth_is_the_filter_model() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    // The truth drawn from the filter's own noise model (white force σ_u through B_d and D,
+    // white sensor noise σ_v, no model error): a consistent filter's innovations have exactly
+    // the predicted variance, so the mean of e²/(CP⁻Cᵀ + R) is 1 ± √(2/n).
+    let config = TipFilterConfig {
+        preset: Preset::Smd2dof,
+        rate_hz: 100.0,
+        sigma_u_n: 1.0,
+        sigma_v_mps2: 0.05,
+        model_error_ratio: 0.0,
+        ..Default::default()
+    };
+    let model = FilterModel::new(&config).unwrap();
+    for kind in [FilterKind::Sskf, FilterKind::Tvkf] {
+        let mut f = build(&TipFilterConfig {
+            filter: kind,
+            ..config.clone()
+        })
+        .unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let n = 40_000;
+        let mut x = DVector::zeros(4);
+        let mut nis = 0.0;
+        for k in 0..n + 1000 {
+            let u: f64 = StandardNormal.sample(&mut rng);
+            let v: f64 = StandardNormal.sample(&mut rng);
+            let y = (&model.dm.c * &x)[0] + model.dm.d * u + 0.05 * v;
+            let e = f.step(y).unwrap();
+            if k >= 1000 {
+                nis += e.innovation_mps2 * e.innovation_mps2 / e.innovation_var;
+            }
+            x = &model.dm.a * x + &model.dm.b * u;
+        }
+        let mean = nis / n as f64;
+        // 4σ of the mean of n χ²(1) draws.
+        assert!(
+            (mean - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(),
+            "{kind}: NIS {mean}"
+        );
+    }
+}

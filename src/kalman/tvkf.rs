@@ -141,6 +141,7 @@ impl TipFilter for Tvkf {
             velocity_mps: self.v_row.dot(&self.x),
             sigma_m: var.max(0.0).sqrt(),
             innovation_mps2: innovation,
+            innovation_var: s,
         };
         self.xt.gemv(1.0, &self.a_tilde, &self.x, 0.0);
         self.xt.axpy(accel_mps2, &self.s_over_r, 1.0);
@@ -169,6 +170,7 @@ impl TipFilter for Tvkf {
             velocity_mps: self.v_row.dot(&self.x),
             sigma_m: self.d_row.dot(&self.pct).max(0.0).sqrt(),
             innovation_mps2: 0.0,
+            innovation_var: 0.0,
         };
         self.xt.gemv(1.0, &self.a_d, &self.x, 0.0);
         std::mem::swap(&mut self.x, &mut self.xt);

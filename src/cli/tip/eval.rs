@@ -145,7 +145,7 @@ fn print_matrix(
         out,
         "dynamic band = zero-phase 4th-order Butterworth high-pass at f1/3 on truth and estimate, scored without\n\
          3/f_c at each end; events = per-impulse band peak errors (median, p90 of |e|, worst); 2σ cov = share of\n\
-         samples with |raw error| ≤ 2σ (filter's own σ)\n"
+         samples with |raw error| ≤ 2σ (filter's own σ); NIS = mean innovation²/predicted variance (1 if honest)\n"
     )?;
     writeln!(
         out,
@@ -165,7 +165,7 @@ fn print_matrix(
             .fold(f64::INFINITY, f64::min);
         writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} |",
             r.preset,
             r.excitation,
             r.variant.name(),
@@ -179,6 +179,7 @@ fn print_matrix(
             cell(&col(&|r| Some(r.raw.peak_pct)), true, 2),
             cell(&col(&|r| Some(r.raw.nrmse_pct)), false, 1),
             cell(&col(&|r| Some(r.coverage_pct)), false, 1),
+            cell(&col(&|r| r.nis), false, 3),
             ns
         )?;
     }

@@ -145,6 +145,10 @@ pub struct CaseResult {
     /// Share of samples with |raw error| ≤ 2σ (the filter's own σ), %, over the trimmed
     /// record.
     pub coverage_pct: f64,
+    /// Mean normalised innovation squared e²/(CP⁻Cᵀ + R) over the trimmed record (1 for a
+    /// consistent filter; `None` for GDM, whose input estimate absorbs the innovation, and
+    /// before a filter run).
+    pub nis: Option<f64>,
     /// Raw scores.
     pub raw: Scores,
     /// The high-pass cut-off used, Hz.
@@ -253,6 +257,7 @@ pub fn score(p: &Prepared, estimate_m: Vec<f64>, sigma_m: &[f64]) -> Result<Case
         },
         trim,
         events,
+        nis: None,
         coverage_pct: coverage_2sigma_pct(&truth[lo..hi], &estimate_m[lo..hi], &sigma_m[lo..hi]),
         raw: Scores {
             peak_pct: peak_error_pct(truth, &estimate_m),
@@ -298,14 +303,24 @@ pub fn run_prepared(
     let mut filter = build_from_model(&fc, &p.model)?;
     let mut est = Vec::with_capacity(p.truth.accel_mps2.len());
     let mut sigma = Vec::with_capacity(p.truth.accel_mps2.len());
+    let mut nis = Vec::with_capacity(p.truth.accel_mps2.len());
     let start = clock_ns();
     for &y in &p.truth.accel_mps2 {
         let e = filter.step(y)?;
         est.push(e.deflection_m);
         sigma.push(e.sigma_m);
+        nis.push(if e.innovation_var > 0.0 {
+            e.innovation_mps2 * e.innovation_mps2 / e.innovation_var
+        } else {
+            f64::NAN
+        });
     }
     let ns = clock_ns().saturating_sub(start) as f64 / p.truth.accel_mps2.len().max(1) as f64;
-    Ok((score(p, est, &sigma)?, ns))
+    let mut result = score(p, est, &sigma)?;
+    let (lo, hi) = (result.trim, nis.len() - result.trim);
+    let mean = nis[lo..hi].iter().sum::<f64>() / (hi - lo).max(1) as f64;
+    result.nis = mean.is_finite().then_some(mean);
+    Ok((result, ns))
 }
 
 /// A filter as evaluated: the family plus its drift-control setting.

@@ -54,6 +54,8 @@ pub struct MatrixRow {
     pub events: Option<EventStats>,
     /// 2σ coverage of the raw error, %.
     pub coverage_pct: f64,
+    /// Mean NIS (1 when the innovation variance is honest).
+    pub nis: Option<f64>,
     /// Filter loop cost, ns per step (0 without a clock).
     pub step_ns: f64,
 }
@@ -190,6 +192,7 @@ pub fn run_matrix(
                             raw: result.raw,
                             events: result.events,
                             coverage_pct: result.coverage_pct,
+                            nis: result.nis,
                             step_ns,
                         });
                         if figure && spec.keep_traces {
