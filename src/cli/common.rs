@@ -29,7 +29,23 @@ impl SetArgs {
     /// # Errors
     /// An unreadable or invalid configuration file, or a bad prefix.
     pub fn load(&self) -> anyhow::Result<Config> {
-        let mut cfg = Config::load(self.config.as_deref())?;
+        self.load_with(Config::load)
+    }
+
+    /// As [`SetArgs::load`], after building every part the services build
+    /// ([`Config::check_runnable`]): what `up` runs.
+    ///
+    /// # Errors
+    /// As [`SetArgs::load`], and a part that cannot be built.
+    pub fn load_runnable(&self) -> anyhow::Result<Config> {
+        self.load_with(Config::load_runnable)
+    }
+
+    fn load_with(
+        &self,
+        load: fn(Option<&std::path::Path>) -> Result<Config, crate::config::ConfigError>,
+    ) -> anyhow::Result<Config> {
+        let mut cfg = load(self.config.as_deref())?;
         if let Some(p) = &self.prefix {
             if let Err(why) = transport::cleanup::check_prefix(p) {
                 // Name where the prefix came from: the flag or the variable.

@@ -79,7 +79,8 @@ impl ConfigCommand {
                 write!(out, "{}", cfg.to_toml()?)?;
             }
             ConfigCommand::Check { file } => {
-                let cfg = Config::load(Some(file))?;
+                // Exactly what `up` runs before it starts anything.
+                let cfg = Config::load_runnable(Some(file))?;
                 let order = cfg.start_order()?;
                 writeln!(
                     out,

@@ -35,7 +35,9 @@ impl UpArgs {
     /// # Errors
     /// A bad configuration, a busy prefix, a process that cannot start or become ready.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
-        let cfg = self.set.load()?;
+        // Every part the services will build is built once here: a configuration that can
+        // never start is refused before anything starts.
+        let cfg = self.set.load_runnable()?;
         if let Some(d) = self.duration
             && !(d > 0.0 && d.is_finite())
         {

@@ -8,9 +8,13 @@
 //!
 //! - [`schema`]: the typed sections, their defaults and units;
 //! - [`overlay`]: reading a file and laying it over the embedded default;
-//! - [`validate`]: the one validation path every user of a config runs (`up`, `config check`,
-//!   the services), naming the key and the allowed range.
+//! - [`validate`]: the range and process-table checks every user of a config runs (`up`,
+//!   `config check`, the services), naming the key and the allowed range;
+//! - [`build`]: the one construction path of the live set's parts (the services build with
+//!   it; `config check` and `up` build every part once before anything starts).
 
+pub mod build;
+pub mod locate;
 pub mod overlay;
 pub mod schema;
 pub mod validate;
@@ -44,7 +48,7 @@ pub enum ConfigError {
         message: String,
     },
     /// A number outside its allowed range.
-    #[error("{key} = {value} is out of range: allowed {min} ..= {max} {unit}")]
+    #[error("{key} = {} is out of range: allowed {} ..= {} {unit}", Num(*value), Num(*min), Num(*max))]
     OutOfRange {
         /// Dotted key, e.g. `stream.accel_rate_hz`.
         key: String,
@@ -57,11 +61,14 @@ pub enum ConfigError {
         /// Unit of the range.
         unit: &'static str,
     },
-    /// A problem found while validating a file: says which file.
-    #[error("{origin}: {inner}")]
+    /// A problem found while validating a file: says which file, and the line of the key
+    /// when the file sets it (`file:line: key ...`).
+    #[error("{origin}{}: {inner}", line.map_or(String::new(), |l| format!(":{l}")))]
     In {
         /// The file.
         origin: String,
+        /// Line of the offending key in the file, if the file sets it.
+        line: Option<usize>,
         /// The problem.
         inner: Box<ConfigError>,
     },
@@ -73,6 +80,44 @@ pub enum ConfigError {
         /// What is wrong.
         why: String,
     },
+}
+
+/// A number as a person reads it in an error: `60000`, `-1`, `NaN`, but `1e308` and `1e-6`
+/// rather than hundreds of digits.
+struct Num(f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
+impl ConfigError {
+    /// The dotted key a range or validity error names.
+    #[must_use]
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ConfigError::OutOfRange { key, .. } | ConfigError::Invalid { key, .. } => Some(key),
+            ConfigError::In { inner, .. } => inner.key(),
+            _ => None,
+        }
+    }
+
+    /// This error placed in `origin`, with the line of its key in `text`.
+    #[must_use]
+    pub fn located(self, origin: &str, text: &str) -> ConfigError {
+        let line = self.key().and_then(|k| locate::key_line(text, k));
+        ConfigError::In {
+            origin: origin.to_string(),
+            line,
+            inner: Box::new(self),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -149,12 +194,12 @@ mod tests {
         let e = err("[stream]\naccel_rate_hz = 60000.0\n");
         assert_eq!(
             e,
-            "test.toml: stream.accel_rate_hz = 60000 is out of range: allowed 1 ..= 50000 Hz"
+            "test.toml:2: stream.accel_rate_hz = 60000 is out of range: allowed 1 ..= 50000 Hz"
         );
         let e = err("[stream]\nbuffer_s = nan\n");
-        assert!(e.starts_with("test.toml: stream.buffer_s = NaN"), "{e}");
+        assert!(e.starts_with("test.toml:2: stream.buffer_s = NaN"), "{e}");
         let e = err("[global]\nprefix = \"a/b\"\n");
-        assert!(e.starts_with("test.toml: global.prefix"), "{e}");
+        assert!(e.starts_with("test.toml:2: global.prefix"), "{e}");
     }
 
     #[test]

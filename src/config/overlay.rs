@@ -26,6 +26,13 @@ fn overlay(base: &mut toml::Table, user: toml::Table, path: &str) {
     }
 }
 
+fn read(p: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
+        path: p.display().to_string(),
+        source,
+    })
+}
+
 impl Config {
     /// The embedded default (the root `hubwatch.toml`).
     ///
@@ -61,11 +68,37 @@ impl Config {
         let cfg: Config = toml::Value::Table(merged)
             .try_into()
             .map_err(|e| parse_err(origin, e))?;
-        cfg.validate().map_err(|e| ConfigError::In {
-            origin: origin.to_string(),
-            inner: Box::new(e),
-        })?;
+        cfg.validate().map_err(|e| e.located(origin, text))?;
         Ok(cfg)
+    }
+
+    /// As [`Config::from_toml_str`], then builds every part the services build
+    /// ([`Config::check_runnable`]); errors name the file, the key's line and the key.
+    ///
+    /// # Errors
+    /// As [`Config::from_toml_str`], and whatever part cannot be built.
+    pub fn runnable_from_toml_str(text: &str, origin: &str) -> Result<Config, ConfigError> {
+        let cfg = Self::from_toml_str(text, origin)?;
+        cfg.check_runnable().map_err(|e| e.located(origin, text))?;
+        Ok(cfg)
+    }
+
+    /// As [`Config::load`], then [`Config::check_runnable`]: what `config check` and `up` run.
+    ///
+    /// # Errors
+    /// As [`Config::runnable_from_toml_str`].
+    pub fn load_runnable(path: Option<&Path>) -> Result<Config, ConfigError> {
+        match path {
+            None => {
+                let cfg = Self::load(None)?;
+                cfg.check_runnable()?;
+                Ok(cfg)
+            }
+            Some(p) => {
+                let text = read(p)?;
+                Self::runnable_from_toml_str(&text, &p.display().to_string())
+            }
+        }
     }
 
     /// Loads `path` over the embedded default, or the embedded default alone when `None`.
@@ -80,10 +113,7 @@ impl Config {
                 Ok(cfg)
             }
             Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
-                    path: p.display().to_string(),
-                    source,
-                })?;
+                let text = read(p)?;
                 Self::from_toml_str(&text, &p.display().to_string())
             }
         }

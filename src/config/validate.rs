@@ -25,7 +25,96 @@ fn invalid(key: impl Into<String>, why: impl Into<String>) -> ConfigError {
     }
 }
 
+/// CPUs a process may be pinned to: those the host has, never more than a `cpu_set_t` holds.
+fn cpu_count() -> usize {
+    // SAFETY: sysconf reads a system value and has no preconditions.
+    let conf = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) };
+    let setsize = libc::CPU_SETSIZE as usize;
+    usize::try_from(conf).map_or(1, |n| n.clamp(1, setsize))
+}
+
+/// Largest torque anywhere in the scenario, ft·lbf (the paper's washers go to 25).
+const MAX_TORQUE_FTLB: f64 = 200.0;
+/// Longest simulated run, s (a year).
+const MAX_SIM_S: f64 = 3.2e7;
+/// Longest noise-free pre-run of the truth beam (`sim.tip.rms_window_s`), s.
+const MAX_RMS_WINDOW_S: f64 = 60.0;
+/// Largest mesh of the truth beam: its matrices are (2·elements)² (the filter's bound too).
+const MAX_TRUTH_ELEMENTS: usize = 200;
+
 impl Config {
+    /// `[sim]`: sizes that allocate or loop are bounded; times, torques and ramps finite and
+    /// non-negative; the sweep within the contract's sizes.
+    fn validate_sim(&self) -> Result<(), ConfigError> {
+        let t = &self.sim.tip;
+        range("sim.tip.seconds", t.seconds, 1e-3, MAX_SIM_S, "s")?;
+        if let Some(n) = t.truth_elements {
+            let max = MAX_TRUTH_ELEMENTS as f64;
+            range("sim.tip.truth_elements", n as f64, 1.0, max, "")?;
+        }
+        let window = t.rms_window_s.unwrap_or(t.seconds);
+        range(
+            "sim.tip.rms_window_s",
+            window,
+            0.0,
+            MAX_RMS_WINDOW_S,
+            "s (unset: sim.tip.seconds)",
+        )?;
+        range("sim.tip.noise_pct", t.noise_pct, 0.0, 1000.0, "%")?;
+        if let Some(s) = t.noise_sigma_mps2 {
+            range("sim.tip.noise_sigma_mps2", s, 0.0, 1e3, "m/s²")?;
+        }
+        let b = &self.sim.bolts;
+        range("sim.bolts.duration_s", b.duration_s, 0.1, MAX_SIM_S, "s")?;
+        range(
+            "sim.bolts.initial_torque_ftlb",
+            b.initial_torque_ftlb,
+            0.0,
+            MAX_TORQUE_FTLB,
+            "ft-lb",
+        )?;
+        for (i, e) in b.events.iter().enumerate() {
+            let k = |f: &str| format!("sim.bolts.events[{i}].{f}");
+            range(&k("t_start_s"), e.t_start_s, 0.0, MAX_SIM_S, "s")?;
+            range(&k("ramp_s"), e.ramp_s, 0.0, MAX_SIM_S, "s")?;
+            range(
+                &k("torque_ftlb"),
+                e.torque_ftlb,
+                0.0,
+                MAX_TORQUE_FTLB,
+                "ft-lb",
+            )?;
+        }
+        let w = &b.washer.sweep;
+        let (lo, hi) = (
+            crate::impedance::MIN_SWEEP_POINTS as f64,
+            crate::contract::service::MAX_SWEEP_POINTS as f64,
+        );
+        let k = "sim.bolts.washer.sweep";
+        range(&format!("{k}.n_points"), w.n_points as f64, lo, hi, "")?;
+        range(&format!("{k}.f_start_hz"), w.f_start_hz, 1.0, 1e8, "Hz")?;
+        range(&format!("{k}.f_stop_hz"), w.f_stop_hz, 1.0, 1e8, "Hz")?;
+        if w.f_stop_hz <= w.f_start_hz {
+            return Err(invalid(
+                format!("{k}.f_stop_hz"),
+                format!(
+                    "{} Hz is not above f_start_hz = {} Hz",
+                    w.f_stop_hz, w.f_start_hz
+                ),
+            ));
+        }
+        range(&format!("{k}.excitation_v"), w.excitation_v, 1e-3, 1e3, "V")
+    }
+
+    /// `[tip]`: the noise model's magnitudes within physical bounds (σ_v = 1e308 designs a
+    /// filter that ignores every sample).
+    fn validate_tip(&self) -> Result<(), ConfigError> {
+        let t = &self.tip;
+        range("tip.sigma_u_n", t.sigma_u_n, 1e-6, 1e6, "N")?;
+        range("tip.sigma_v_mps2", t.sigma_v_mps2, 1e-6, 1e3, "m/s²")?;
+        range("tip.model_error_ratio", t.model_error_ratio, 0.0, 10.0, "")
+    }
+
     /// The processes that run, in start order (each after those it names in `after`).
     ///
     /// # Errors
@@ -105,6 +194,8 @@ impl Config {
                 ),
             ));
         }
+        self.validate_sim()?;
+        self.validate_tip()?;
         let v = &self.supervisor;
         range(
             "supervisor.ready_timeout_s",
@@ -155,6 +246,21 @@ impl Config {
             }
             if pc.command.trim().is_empty() {
                 return Err(invalid(format!("process.{name}.command"), "is empty"));
+            }
+            if pc.after.iter().any(|d| d == name) {
+                return Err(invalid(
+                    format!("process.{name}.after"),
+                    "names the process itself",
+                ));
+            }
+            if let Some(cpu) = pc.cpu {
+                let n = cpu_count();
+                if cpu >= n {
+                    return Err(invalid(
+                        format!("process.{name}.cpu"),
+                        format!("CPU {cpu} does not exist: this host has CPUs 0–{}", n - 1),
+                    ));
+                }
             }
             for d in &pc.after {
                 match self.process.get(d) {

@@ -19,8 +19,7 @@ use crate::contract::*;
 use crate::impedance::SweepBuffer;
 use crate::latency::heartbeat::HEARTBEAT_PERIOD;
 use crate::latency::{Heartbeat, Paced, Pacer, now_ns};
-use crate::sim::bolts::hub::{HubScenario, HubScenarioConfig};
-use crate::sim::tip::{TipSimConfig, TipSimulator};
+use crate::sim::bolts::hub::HubScenario;
 use crate::transport::{self, Publisher, SlicePublisher, WaitMode, create_node};
 
 /// How often the pacing loop asks whether a signal arrived: every 5 ms of samples.
@@ -33,19 +32,10 @@ const SIGNAL_POLL_NS: u64 = 5_000_000;
 pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let cfg = &env.cfg;
     let (rate, buf) = (cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
-    let tip_cfg = TipSimConfig {
-        rate_hz: rate,
-        ..cfg.sim.tip.clone()
-    };
-    let mut sim = TipSimulator::new(&tip_cfg).context("building the truth beam")?;
-    // The live set sweeps the hub's bolts at the stream's cadence, whatever the offline
-    // scenario says (as the accelerometer runs at the stream rate).
-    let scenario_cfg = HubScenarioConfig {
-        bolt_ids: cfg.hub.bolt_ids.clone(),
-        sweep_period_s: cfg.stream.sweep_period_s,
-        ..cfg.sim.bolts.clone()
-    };
-    let scenario = HubScenario::new(scenario_cfg).context("building the hub scenario")?;
+    // The live set runs at the stream's rate and sweeps the hub's bolts at the stream's
+    // cadence, whatever the offline sections say; `config check` builds both the same way.
+    let mut sim = cfg.tip_simulator().context("building the truth beam")?;
+    let scenario = cfg.hub_scenario().context("building the hub scenario")?;
 
     let node = create_node(&cfg.global.prefix, &env.name)?;
     let sensor_id = cfg.stream.sensor_id;
@@ -68,8 +58,8 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     eprintln!(
         "{}: {} on {} at {rate} Hz (truth σ_v {:.3} m/s²), sweeping bolts {:?} every {} s, wait {}",
         env.name,
-        tip_cfg.excitation,
-        tip_cfg.preset,
+        cfg.sim.tip.excitation,
+        cfg.sim.tip.preset,
         sim.sigma_v_mps2(),
         cfg.hub.bolt_ids,
         cfg.stream.sweep_period_s,

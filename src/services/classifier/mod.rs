@@ -12,7 +12,6 @@ use anyhow::Context;
 
 pub use self::core::{ClassifierCore, ClassifierSetup, LightChange, reason};
 use super::ServiceEnv;
-use crate::bolts::{BoltClassifier, Calibration};
 use crate::contract::{BoltStatus, ImpedancePoint, Qos, Role, SweepHeader, service};
 use crate::latency::heartbeat::HEARTBEAT_PERIOD;
 use crate::latency::{Heartbeat, now_ns};
@@ -25,8 +24,8 @@ use crate::transport::{Inputs, Publisher, SliceSubscriber, create_node, run_loop
 /// An unreadable calibration, a bad classifier configuration, or transport failures.
 pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let cfg = &env.cfg;
-    let clf = BoltClassifier::new(cfg.bolts.classifier, calibration(cfg)?)
-        .context("classifier configuration")?;
+    // The same call `config check` makes.
+    let clf = cfg.bolt_classifier().context("classifier configuration")?;
     let setup = ClassifierSetup::from_config(cfg);
     let ids = &cfg.hub.bolt_ids;
     let mut core = ClassifierCore::new(setup, clf, ids, now_ns());
@@ -75,16 +74,4 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let (n, p, i, l) = (c.received, c.published, c.invalid, c.dropped);
     eprintln!("{name}: stopping; {n} sweeps, {p} published, {i} invalid, {l} lost");
     Ok(())
-}
-
-/// The calibration the configuration names, or the shipped one.
-fn calibration(cfg: &crate::config::Config) -> anyhow::Result<Calibration> {
-    match &cfg.bolts.calibration_file {
-        Some(f) => {
-            let text =
-                std::fs::read_to_string(f).with_context(|| format!("reading calibration {f}"))?;
-            Calibration::from_toml(&text).with_context(|| format!("calibration {f}"))
-        }
-        None => Calibration::default_shipped().context("the shipped calibration"),
-    }
 }

@@ -12,7 +12,6 @@ use anyhow::Context;
 pub use self::core::{EstimatorCore, EstimatorSetup, Invalid, Outcome};
 use super::ServiceEnv;
 use crate::contract::{AccelSample, Qos, Role, TipEstimate, service};
-use crate::kalman;
 use crate::latency::heartbeat::HEARTBEAT_PERIOD;
 use crate::latency::{Heartbeat, now_ns};
 use crate::transport::run::{Activity, Wake};
@@ -25,12 +24,9 @@ use crate::transport::{Inputs, Publisher, Subscriber, create_node, run_loop};
 pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let cfg = &env.cfg;
     let (rate, buf) = (cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
-    // The live set runs at the stream rate whatever `[tip] rate_hz` says (that is for offline use).
-    let fcfg = kalman::TipFilterConfig {
-        rate_hz: rate,
-        ..cfg.tip.clone()
-    };
-    let filter = kalman::build(&fcfg).context("designing the tip filter")?;
+    // The live set runs at the stream rate whatever `[tip] rate_hz` says (that is for offline
+    // use); `config check` builds the same filter with the same call.
+    let filter = cfg.tip_filter().context("designing the tip filter")?;
     let mut core = EstimatorCore::new(EstimatorSetup::from_config(cfg), filter, now_ns());
     let node = create_node(&cfg.global.prefix, &env.name)?;
     let accel_name = service::accel(cfg.stream.sensor_id);
@@ -46,7 +42,7 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let (name, w) = (&env.name, env.wait);
     eprintln!(
         "{name}: {} filter on {} at {rate} Hz, wait {w}, reading {accel_name}",
-        fcfg.filter, fcfg.preset
+        cfg.tip.filter, cfg.tip.preset
     );
     let inputs = Inputs::new().with(&sub);
     run_loop(&node, env.wait, &inputs, HEARTBEAT_PERIOD, |wake| {
