@@ -690,3 +690,58 @@ fn an_oversized_or_misrouted_sweep_is_invalid_with_its_reason() {
     assert!(!core.stale(T0_NS + 2_000_000_000));
     assert!(core.stale(T0_NS + 2_000_000_001));
 }
+
+#[test]
+fn a_header_that_contradicts_its_points_or_has_no_excitation_is_invalid_once() {
+    let setup = ClassifierSetup {
+        sweep_period_s: 0.5,
+        stale_after_ns: 2_000_000_000,
+    };
+    let mut core = ClassifierCore::new(setup, classifier(), &BOLTS, T0_NS);
+    let n = 801;
+    // Points at 40–60 kHz, as `header` says; flat impedance (the classifier itself refuses it).
+    let pts: Vec<ImpedancePoint> = (0..n)
+        .map(|k| ImpedancePoint {
+            freq_hz: 40e3 + 20e3 * k as f64 / (n - 1) as f64,
+            z_re_ohm: 1.0,
+            z_im_ohm: -1.0,
+        })
+        .collect();
+    let step = 500_000_000;
+    let mut h = header(0, T0_NS, BOLTS[0], n);
+    h.excitation_v = f64::NAN;
+    let s = core.on_sweep(0, &h, &pts, 1, T0_NS);
+    assert_eq!(
+        (s.status, s.reason),
+        (bolt_status::INVALID, reason::EXCITATION)
+    );
+    let mut h = header(1, T0_NS + step, BOLTS[0], n);
+    h.excitation_v = -1.0;
+    let s = core.on_sweep(0, &h, &pts, 1, T0_NS + step);
+    assert_eq!(s.reason, reason::EXCITATION);
+    let mut h = header(2, T0_NS + 2 * step, BOLTS[0], n);
+    h.f_stop_hz = 70e3;
+    let s = core.on_sweep(0, &h, &pts, 1, T0_NS + 2 * step);
+    assert_eq!(
+        (s.status, s.reason),
+        (bolt_status::INVALID, reason::HEADER_SPAN)
+    );
+    let mut h = header(3, T0_NS + 3 * step, BOLTS[0], n);
+    h.f_start_hz = f64::NAN;
+    let s = core.on_sweep(0, &h, &pts, 1, T0_NS + 3 * step);
+    assert_eq!(s.reason, reason::HEADER_SPAN);
+    // The same points under a header that agrees reach the classifier (its own reason).
+    let h = header(4, T0_NS + 4 * step, BOLTS[0], n);
+    let s = core.on_sweep(0, &h, &pts, 1, T0_NS + 4 * step);
+    assert!(
+        s.reason != reason::HEADER_SPAN && s.reason != reason::EXCITATION,
+        "{s:?}"
+    );
+    // Each counted once, as invalid; the seqs are consecutive, so nothing is lost.
+    let c = core.counters();
+    assert_eq!((c.received, c.invalid, c.dropped), (5, 5, 0));
+    assert_eq!(
+        reason::text(reason::HEADER_SPAN),
+        "header f_start/f_stop contradict the points"
+    );
+}

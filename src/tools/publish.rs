@@ -46,6 +46,62 @@ pub struct PubPlan {
     pub fault: Option<Fault>,
 }
 
+/// Points a sweep publisher may send: from a two-point sweep (too short for any consumer) to
+/// 4096 (past the contract's 1601: an oversized sweep consumers must reject).
+pub const SWEEP_POINTS_RANGE: std::ops::RangeInclusive<usize> = 2..=4096;
+
+impl Fault {
+    /// The command-line name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Fault::Nan => "nan",
+            Fault::SeqBackwards => "seq-backwards",
+            Fault::NonMonotonic => "non-monotonic",
+            Fault::WrongId => "wrong-id",
+            Fault::Empty => "empty",
+            Fault::FutureStamp => "future-stamp",
+        }
+    }
+
+    /// Whether the fault exists for accelerometer samples (`empty` and `non-monotonic` are
+    /// faults of a sweep's points).
+    #[must_use]
+    pub fn applies_to_accel(self) -> bool {
+        !matches!(self, Fault::Empty | Fault::NonMonotonic)
+    }
+}
+
+/// Refuses a fault that `pub accel` cannot inject, rather than sending clean samples.
+///
+/// # Errors
+/// [`ToolError::Input`] naming the fault and the ones that apply.
+pub fn check_accel_fault(fault: Option<Fault>) -> Result<(), ToolError> {
+    match fault {
+        Some(f) if !f.applies_to_accel() => Err(ToolError::Input(format!(
+            "--fault {}: a sweep fault; samples take nan, seq-backwards, wrong-id or future-stamp",
+            f.name()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Refuses a sweep size outside [`SWEEP_POINTS_RANGE`] rather than clamping it.
+///
+/// # Errors
+/// [`ToolError::Input`] naming the value and the range.
+pub fn check_sweep_points(points: usize) -> Result<(), ToolError> {
+    if SWEEP_POINTS_RANGE.contains(&points) {
+        return Ok(());
+    }
+    Err(ToolError::Input(format!(
+        "--points {points}: give {}–{} (more than {} is an oversized sweep)",
+        SWEEP_POINTS_RANGE.start(),
+        SWEEP_POINTS_RANGE.end(),
+        service::MAX_SWEEP_POINTS
+    )))
+}
+
 /// A future stamp's lead: 10 s.
 const FUTURE_NS: u64 = 10_000_000_000;
 
@@ -204,6 +260,7 @@ pub fn publish_accel(
     plan: &PubPlan,
     sensor: u32,
 ) -> Result<(u64, String), ToolError> {
+    check_accel_fault(plan.fault)?;
     let name = service::accel(sensor);
     let qos = Qos::accel(cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
     let p = Publisher::<AccelSample>::open(node, &name, &qos)?;
@@ -238,13 +295,14 @@ pub fn publish_sweeps(
     plan: &PubPlan,
     sp: &SweepPlan,
 ) -> Result<(u64, usize, String), ToolError> {
+    check_sweep_points(sp.points)?;
     let name = service::impedance(sp.bolt);
-    let max = sp.points.clamp(service::MAX_SWEEP_POINTS, 4096);
+    let max = sp.points.max(service::MAX_SWEEP_POINTS);
     let p =
         SlicePublisher::<ImpedancePoint, SweepHeader>::open(node, &name, &Qos::impedance(), max)?;
     wait_for(plan, node, || p.subscriber_count())?;
     p.connect();
-    let n = sp.points.clamp(2, max);
+    let n = sp.points;
     let mut wcfg = cfg.sim.bolts.washer;
     wcfg.sweep.n_points = n;
     let washer = WasherSim::nominal(wcfg);
@@ -290,6 +348,33 @@ mod tests {
                 .accel_mps2
                 .is_finite()
         );
+    }
+
+    #[test]
+    fn sweep_only_faults_and_out_of_range_sizes_are_refused_not_ignored() {
+        for f in [Fault::Empty, Fault::NonMonotonic] {
+            let e = check_accel_fault(Some(f)).unwrap_err().to_string();
+            assert!(e.contains(f.name()) && e.contains("seq-backwards"), "{e}");
+        }
+        for f in [
+            Fault::Nan,
+            Fault::SeqBackwards,
+            Fault::WrongId,
+            Fault::FutureStamp,
+        ] {
+            assert!(check_accel_fault(Some(f)).is_ok());
+        }
+        assert!(check_accel_fault(None).is_ok());
+        for bad in [0, 1, 4097, 5000] {
+            let e = check_sweep_points(bad).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("--points {bad}")) && e.contains("2–4096"),
+                "{e}"
+            );
+        }
+        for ok in [2, 801, 1601, 1602, 4096] {
+            assert!(check_sweep_points(ok).is_ok());
+        }
     }
 
     #[test]

@@ -85,7 +85,20 @@ impl EchoArgs {
             },
         )?;
         out.flush()?;
-        Ok(())
+        echo_verdict(self.count, n, self.timeout_s)
+    }
+}
+
+/// `echo --count N` succeeds only when `N` messages arrived (the timeout or a signal ended it
+/// before).
+fn echo_verdict(asked: Option<u64>, got: u64, timeout_s: f64) -> anyhow::Result<()> {
+    match asked {
+        Some(want) if got < want => {
+            anyhow::bail!(
+                "received {got} of the {want} messages asked for (--timeout-s {timeout_s})"
+            )
+        }
+        _ => Ok(()),
     }
 }
 
@@ -143,5 +156,19 @@ impl HzArgs {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::echo_verdict;
+
+    #[test]
+    fn echo_fails_when_fewer_messages_came_than_asked() {
+        let e = echo_verdict(Some(1), 0, 3.0).unwrap_err().to_string();
+        assert_eq!(e, "received 0 of the 1 messages asked for (--timeout-s 3)");
+        assert!(echo_verdict(Some(5), 4, 3.0).is_err());
+        assert!(echo_verdict(Some(5), 5, 3.0).is_ok());
+        assert!(echo_verdict(None, 0, 3.0).is_ok());
     }
 }

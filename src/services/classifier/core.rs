@@ -32,6 +32,10 @@ pub mod reason {
     pub const FUTURE_STAMP: u32 = 105;
     /// `seq` jumped further ahead than the sweep period allows.
     pub const SEQ_JUMP: u32 = 106;
+    /// The header's `f_start_hz` / `f_stop_hz` are not the first and last points' frequencies.
+    pub const HEADER_SPAN: u32 = 107;
+    /// The header's `excitation_v` is not a positive finite voltage.
+    pub const EXCITATION: u32 = 108;
 
     /// Text for any reason code.
     pub fn text(code: u32) -> &'static str {
@@ -42,6 +46,8 @@ pub mod reason {
             TIME_BACKWARDS => "timestamp went backwards",
             FUTURE_STAMP => "timestamp in the future",
             SEQ_JUMP => "seq jumped implausibly far ahead",
+            HEADER_SPAN => "header f_start/f_stop contradict the points",
+            EXCITATION => "header excitation_v is not a positive finite voltage",
             c => crate::impedance::InvalidReason::code_text(c),
         }
     }
@@ -126,6 +132,16 @@ pub struct ClassifierCore {
     last_rx_ns: u64,
 }
 
+/// Whether the header's frequency span is that of its points (first and last), to a part in a
+/// million of the span; an empty sweep has no span to contradict.
+fn span_agrees(h: &SweepHeader, points: &[ImpedancePoint]) -> bool {
+    let (Some(first), Some(last)) = (points.first(), points.last()) else {
+        return true;
+    };
+    let tol = 1e-6 * (h.f_stop_hz - h.f_start_hz).abs() + 1e-9;
+    (h.f_start_hz - first.freq_hz).abs() <= tol && (h.f_stop_hz - last.freq_hz).abs() <= tol
+}
+
 impl ClassifierCore {
     /// A core for the bolts `bolt_ids` (sweep service `i` is bolt `bolt_ids[i]`), as of
     /// `start_ns`. Allocates its buffers for the largest sweep here, once.
@@ -204,6 +220,10 @@ impl ClassifierCore {
                 }
                 .code(),
             )
+        } else if !(header.excitation_v.is_finite() && header.excitation_v > 0.0) {
+            Some(reason::EXCITATION)
+        } else if !span_agrees(header, points) {
+            Some(reason::HEADER_SPAN)
         } else {
             None
         };
