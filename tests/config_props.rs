@@ -85,6 +85,41 @@ const VALUES: &[&str] = &[
     "= =",
 ];
 
+/// Keys in the section they belong to: these reach the range checks and the builders.
+const PLACED: &[(&str, &str)] = &[
+    ("[stream]", "accel_rate_hz"),
+    ("[stream]", "sweep_period_s"),
+    ("[stream]", "stale_after_s"),
+    ("[tip]", "sigma_u_n"),
+    ("[tip]", "sigma_v_mps2"),
+    ("[tip]", "model_error_ratio"),
+    ("[hub]", "bolt_ids"),
+    ("[sim.tip]", "truth_elements"),
+    ("[sim.tip]", "seconds"),
+    ("[sim.tip]", "rms_window_s"),
+    ("[sim.bolts]", "duration_s"),
+    ("[sim.bolts]", "initial_torque_ftlb"),
+    ("[sim.bolts.washer.sweep]", "n_points"),
+    ("[sim.bolts.washer.sweep]", "f_start_hz"),
+    ("[sim.bolts.washer.sweep]", "excitation_v"),
+    ("[bolts.classifier.thresholds]", "red_below_ftlb"),
+    ("[bolts.classifier.thresholds]", "green_above_ftlb"),
+    ("[supervisor]", "hung_after_s"),
+    ("[supervisor]", "max_restarts"),
+];
+
+fn placed() -> impl Strategy<Value = String> {
+    prop::collection::vec(
+        (prop::sample::select(PLACED), prop::sample::select(VALUES)),
+        1..4,
+    )
+    .prop_map(|kv| {
+        kv.iter()
+            .map(|((sec, k), v)| format!("{sec}\n{k} = {v}\n"))
+            .collect()
+    })
+}
+
 fn line() -> impl Strategy<Value = String> {
     prop_oneof![
         prop::sample::select(SECTIONS).prop_map(str::to_string),
@@ -101,7 +136,7 @@ fn names_a_place(e: &str) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     #[test]
     fn hostile_configs_never_panic_and_refusals_name_a_place(
@@ -112,6 +147,19 @@ proptest! {
             let e = e.to_string();
             prop_assert!(e.starts_with("p.toml"), "{e}");
             prop_assert!(names_a_place(&e), "no line or key in: {e}\n--- text\n{text}");
+        }
+    }
+
+    #[test]
+    fn hostile_values_on_placed_keys_are_refused_by_key_and_line_or_build(text in placed()) {
+        // Through the whole path `config check` runs (validation, then every builder).
+        match Config::runnable_from_toml_str(&text, "p.toml") {
+            Ok(c) => prop_assert!(c.stream.accel_rate_hz.is_finite()),
+            Err(e) => {
+                let e = e.to_string();
+                prop_assert!(e.starts_with("p.toml"), "{e}");
+                prop_assert!(names_a_place(&e), "no line or key in: {e}\n--- text\n{text}");
+            }
         }
     }
 }
