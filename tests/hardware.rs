@@ -105,7 +105,8 @@ fn python_ctypes_structs_match_the_contract() {
     assert!(c.status.success());
     let contract: serde_json::Value = serde_json::from_slice(&c.stdout).unwrap();
     let ours = ours.as_array().unwrap();
-    assert_eq!(ours.len(), 3, "AccelSample, SweepHeader, ImpedancePoint");
+    let n = contract["layouts"].as_array().unwrap().len();
+    assert_eq!(ours.len(), n, "every type of the contract, generated");
     for py_t in ours {
         let name = py_t["rust_name"].as_str().unwrap();
         let layout = contract["layouts"]
@@ -825,8 +826,11 @@ fn python_publisher_replaces_sensor_sim_in_up_with_a_recorder_in_the_set() {
         .unwrap()
         .map(|m| {
             let m = m.unwrap();
-            assert_eq!(m.channel.topic, "hubwatch/accel/0");
-            u64::from_le_bytes(m.data[..8].try_into().unwrap())
+            // A standard CDR recording: ROS 2 topic spelling, the CDR header, then the bytes.
+            assert_eq!(m.channel.topic, "/hubwatch/accel/0");
+            assert_eq!(m.channel.message_encoding, "cdr");
+            assert_eq!(m.data[..4], [0, 1, 0, 0]);
+            u64::from_le_bytes(m.data[4..12].try_into().unwrap())
         })
         .collect();
     assert_eq!(seqs, (0..N as u64).collect::<Vec<_>>(), "recorded seqs");

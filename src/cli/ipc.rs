@@ -30,6 +30,12 @@ pub struct ContractArgs {
     /// Print every type as OMG IDL (module hubwatch::msg).
     #[arg(long, conflicts_with = "json")]
     pub idl: bool,
+    /// Print the Python module of the contract (examples/python/hubwatch_contract.py).
+    #[arg(long, conflicts_with_all = ["json", "markdown", "ros2msg", "idl"])]
+    pub python: bool,
+    /// Print the C11 header of the contract (examples/c/hubwatch_contract.h).
+    #[arg(long, conflicts_with_all = ["json", "markdown", "ros2msg", "idl", "python"])]
+    pub c_header: bool,
     /// Size stream buffers for this configuration (default: the embedded one).
     #[arg(long, env = "HUBWATCH_CONFIG")]
     pub config: Option<PathBuf>,
@@ -48,6 +54,10 @@ impl ContractArgs {
         };
         if self.json {
             writeln!(out, "{}", print::json(sizing)?)?;
+        } else if self.python {
+            write!(out, "{}", crate::contract::bindings::python())?;
+        } else if self.c_header {
+            write!(out, "{}", crate::contract::bindings::c_header())?;
         } else if self.ros2msg {
             write!(out, "{}", crate::contract::schema::ros2msg_all())?;
         } else if self.idl {

@@ -1,7 +1,8 @@
 //! The message contract every hubwatch process shares: payload types ([`messages`]), service
 //! names and QoS ([`service`]), the `seq` rule ([`seq`]), the contract as data ([`spec`], [`layout`]) and its printed forms
-//! ([`print`], [`schema`]: ros2msg and IDL), and the time base every stamp uses ([`clock`]). Nothing here opens shared memory; [`crate::transport`] applies these values.
+//! ([`print`], [`schema`]: ros2msg and IDL, [`bindings`]: Python and C), and the time base every stamp uses ([`clock`]). Nothing here opens shared memory; [`crate::transport`] applies these values.
 
+pub mod bindings;
 pub mod clock;
 pub mod kind;
 pub mod layout;

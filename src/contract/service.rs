@@ -39,6 +39,13 @@ pub fn impedance(bolt_id: u32) -> String {
 /// segment for it; consumers reject longer slices as invalid.
 pub const MAX_SWEEP_POINTS: usize = 1601;
 
+/// Notifiers the event service of every stream admits (the wake-ups of blocking consumers).
+pub const EVENT_MAX_NOTIFIERS: usize = 16;
+/// Listeners the event service of every stream admits.
+pub const EVENT_MAX_LISTENERS: usize = 8;
+/// Nodes the event service of every stream admits.
+pub const EVENT_MAX_NODES: usize = 24;
+
 /// What happens when a subscriber's buffer is full.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]

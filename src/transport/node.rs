@@ -152,6 +152,8 @@ pub fn create_node(prefix: &str, name: &str) -> Result<IoxNode, TransportError> 
 }
 
 pub(crate) fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    // `/hubwatch/tip` (the ROS 2 and Foxglove spelling) names the same service as `hubwatch/tip`.
+    let name = crate::contract::service::normalize(name);
     ServiceName::new(name).map_err(|_| TransportError::Name {
         name: name.to_string(),
     })

@@ -169,9 +169,9 @@ fn event_ports(
     let sn = service_name(name)?;
     node.service_builder(&sn)
         .event()
-        .max_notifiers(16)
-        .max_listeners(8)
-        .max_nodes(24)
+        .max_notifiers(crate::contract::service::EVENT_MAX_NOTIFIERS)
+        .max_listeners(crate::contract::service::EVENT_MAX_LISTENERS)
+        .max_nodes(crate::contract::service::EVENT_MAX_NODES)
         .open_or_create()
         .map_err(|e| TransportError::Service {
             service: format!("{name} (event)"),
