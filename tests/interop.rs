@@ -84,6 +84,16 @@ fn assert_same_fields(echoed: &[Value], decoded: &BTreeMap<u64, Value>, what: &s
             .unwrap_or_else(|| panic!("{what} seq {seq} echoed but not in the recording"));
         let f = &d["fields"];
         for (k, v) in e.as_object().unwrap() {
+            if k == "status_name" {
+                // Not a wire field: echo's name of the status code.
+                let st = f["status"].as_u64().unwrap() as u32;
+                assert_eq!(
+                    v,
+                    hubwatch::contract::bolt_status::name(st),
+                    "{what} seq {seq}"
+                );
+                continue;
+            }
             assert_eq!(&f[k], v, "{what} seq {seq}: field {k}");
         }
         assert_eq!(
@@ -336,6 +346,9 @@ fn a_python_subscriber_on_the_generated_module_receives_tip_and_bolts_as_echo_sh
     }
     for b in bolts {
         let st = b["fields"]["status"].as_u64().unwrap() as u32;
-        assert_ne!(hubwatch::contract::bolt_status::name(st), "unknown", "{b}");
+        let known = hubwatch::contract::bolt_status::TABLE
+            .iter()
+            .any(|t| t.0 == st);
+        assert!(known, "status {st} is not a contract status: {b}");
     }
 }

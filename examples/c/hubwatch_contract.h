@@ -14,10 +14,11 @@
 #define HUBWATCH_TIP_FLAG_NEW_SOURCE 4u
 #define HUBWATCH_STATS_FLAG_STALE 1u
 #define HUBWATCH_STATS_FLAG_FINAL 2u
-#define HUBWATCH_BOLT_STATUS_GREEN 0u
-#define HUBWATCH_BOLT_STATUS_YELLOW 1u
-#define HUBWATCH_BOLT_STATUS_RED 2u
-#define HUBWATCH_BOLT_STATUS_INVALID 3u
+#define HUBWATCH_BOLT_STATUS_UNKNOWN 0u
+#define HUBWATCH_BOLT_STATUS_GREEN 1u
+#define HUBWATCH_BOLT_STATUS_YELLOW 2u
+#define HUBWATCH_BOLT_STATUS_RED 3u
+#define HUBWATCH_BOLT_STATUS_INVALID 4u
 
 /* hubwatch.AccelSample.v1 (32 bytes) */
 typedef struct hubwatch_AccelSample {
@@ -101,7 +102,7 @@ _Static_assert(offsetof(hubwatch_TipEstimate, innovation_mps2) == 56, "hubwatch_
 _Static_assert(offsetof(hubwatch_TipEstimate, flags) == 64, "hubwatch_TipEstimate.flags offset");
 _Static_assert(offsetof(hubwatch_TipEstimate, _reserved) == 68, "hubwatch_TipEstimate._reserved offset");
 
-/* hubwatch.BoltStatus.v1 (88 bytes) */
+/* hubwatch.BoltStatus.v2 (88 bytes) */
 typedef struct hubwatch_BoltStatus {
     uint64_t seq;
     uint64_t source_seq;
@@ -117,7 +118,7 @@ typedef struct hubwatch_BoltStatus {
     uint32_t reason;
     uint32_t _reserved;
 } hubwatch_BoltStatus;
-#define HUBWATCH_BOLTSTATUS_TYPE_NAME "hubwatch.BoltStatus.v1"
+#define HUBWATCH_BOLTSTATUS_TYPE_NAME "hubwatch.BoltStatus.v2"
 _Static_assert(sizeof(hubwatch_BoltStatus) == 88, "hubwatch_BoltStatus size");
 _Static_assert(_Alignof(hubwatch_BoltStatus) == 8, "hubwatch_BoltStatus alignment");
 _Static_assert(offsetof(hubwatch_BoltStatus, seq) == 0, "hubwatch_BoltStatus.seq offset");

@@ -29,10 +29,11 @@ TIP_FLAG_RESET = 2
 TIP_FLAG_NEW_SOURCE = 4
 STATS_FLAG_STALE = 1
 STATS_FLAG_FINAL = 2
-BOLT_STATUS_GREEN = 0
-BOLT_STATUS_YELLOW = 1
-BOLT_STATUS_RED = 2
-BOLT_STATUS_INVALID = 3
+BOLT_STATUS_UNKNOWN = 0
+BOLT_STATUS_GREEN = 1
+BOLT_STATUS_YELLOW = 2
+BOLT_STATUS_RED = 3
+BOLT_STATUS_INVALID = 4
 
 
 class AccelSample(ctypes.Structure):
@@ -107,7 +108,7 @@ class TipEstimate(ctypes.Structure):
 
 
 class BoltStatus(ctypes.Structure):
-    """hubwatch.BoltStatus.v1 (88 bytes)."""
+    """hubwatch.BoltStatus.v2 (88 bytes)."""
 
     _fields_ = [
         ("seq", ctypes.c_uint64),
@@ -127,7 +128,7 @@ class BoltStatus(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "hubwatch.BoltStatus.v1"
+        return "hubwatch.BoltStatus.v2"
 
 
 class TipTruth(ctypes.Structure):

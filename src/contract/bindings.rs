@@ -302,10 +302,9 @@ mod tests {
                 l.rust_name, l.size
             )));
         }
-        assert!(
-            py.contains("BOLT_STATUS_RED = 2\n")
-                && c.contains("#define HUBWATCH_BOLT_STATUS_RED 2u")
-        );
+        let red = bolt_status::RED;
+        assert!(py.contains(&format!("BOLT_STATUS_RED = {red}\n")));
+        assert!(c.contains(&format!("#define HUBWATCH_BOLT_STATUS_RED {red}u")));
         assert!(py.contains("\n        .max_publishers(16)\n"), "stats QoS");
     }
 }
