@@ -105,7 +105,8 @@ fn python_ctypes_structs_match_the_contract() {
     assert!(c.status.success());
     let contract: serde_json::Value = serde_json::from_slice(&c.stdout).unwrap();
     let ours = ours.as_array().unwrap();
-    assert_eq!(ours.len(), 3, "AccelSample, SweepHeader, ImpedancePoint");
+    let n = contract["layouts"].as_array().unwrap().len();
+    assert_eq!(ours.len(), n, "every type of the contract, generated");
     for py_t in ours {
         let name = py_t["rust_name"].as_str().unwrap();
         let layout = contract["layouts"]
