@@ -20,6 +20,7 @@
 //! | [`bench`] | latency benchmarks with raw baselines (`hubwatch bench`, `cargo bench`) |
 //! | [`formats`] | file and environment formats: CSV, MCAP, the launch environment |
 //! | [`tools`] | what the operator tools compute: echo, hz, check-source, record, replay, pub |
+//! | [`fleet`] | the wind farm on Zenoh: the hub gateway, the fleet view, synthetic hubs, raw on demand |
 //! | [`plot`] | PNG figures, drawn only from result structs |
 //! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
 //!
@@ -34,6 +35,7 @@ pub mod bolts;
 pub mod cli;
 pub mod config;
 pub mod contract;
+pub mod fleet;
 pub mod formats;
 pub mod impedance;
 pub mod kalman;

@@ -6,7 +6,7 @@
 //! One file per area: [`tip`] (model, simulate tip, estimate, eval tip), [`bolts`] (simulate
 //! bolts, calibrate, classify, eval bolts), [`ipc`] (contract, config, echo, hz, clean),
 //! [`hardware`] (check-source, record, replay), [`publish`] (pub), [`set`] (up, status),
-//! [`bench`]; [`common`] holds what several share (which set, a tool's node).
+//! [`bench`], [`fleet`]; [`common`] holds what several share (which set, a tool's node).
 
 use std::io::Write;
 
@@ -15,6 +15,7 @@ use clap::{Parser, Subcommand};
 pub mod bench;
 pub mod bolts;
 pub mod common;
+pub mod fleet;
 pub mod hardware;
 pub mod ipc;
 pub mod publish;
@@ -73,6 +74,9 @@ pub enum Command {
     Eval(EvalCommand),
     /// Latency benchmarks with raw iceoryx2, Unix-socket and thread baselines in the same run.
     Bench(bench::BenchArgs),
+    /// The wind farm on Zenoh: router, status, watch, raw query, simulation.
+    #[command(subcommand)]
+    Fleet(fleet::FleetCommand),
 }
 
 /// `hubwatch simulate …`
@@ -119,5 +123,6 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Eval(EvalCommand::Tip(a)) => a.run(out),
         Command::Eval(EvalCommand::Bolts(a)) => a.run(out),
         Command::Bench(a) => a.run(out),
+        Command::Fleet(c) => c.run(out),
     }
 }

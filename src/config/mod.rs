@@ -11,10 +11,12 @@
 //! - [`validate`]: the one validation path every user of a config runs (`up`, `config check`,
 //!   the services), naming the key and the allowed range.
 
+pub mod fleet;
 pub mod overlay;
 pub mod schema;
 pub mod validate;
 
+pub use fleet::FleetConfig;
 pub use schema::{
     BoltsConfig, Config, GlobalConfig, HubConfig, ProcessConfig, RestartPolicy, SimConfig,
     StreamConfig, SupervisorConfig,

@@ -36,10 +36,12 @@ impl Config {
     }
 
     fn parse_only(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::Parse {
+        let mut cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
             origin: origin.to_string(),
             message: e.to_string().trim_end().to_string(),
-        })
+        })?;
+        super::fleet::gate_gateway(&mut cfg);
+        Ok(cfg)
     }
 
     /// Parses `text` as a user file over the embedded default, then validates the result.
@@ -58,9 +60,10 @@ impl Config {
             toml::from_str(DEFAULT_TOML).map_err(|e| parse_err("embedded default", e))?;
         let user: toml::Table = toml::from_str(text).map_err(|e| parse_err(origin, e))?;
         overlay(&mut merged, user, "");
-        let cfg: Config = toml::Value::Table(merged)
+        let mut cfg: Config = toml::Value::Table(merged)
             .try_into()
             .map_err(|e| parse_err(origin, e))?;
+        super::fleet::gate_gateway(&mut cfg);
         cfg.validate().map_err(|e| ConfigError::In {
             origin: origin.to_string(),
             inner: Box::new(e),

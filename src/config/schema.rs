@@ -36,6 +36,9 @@ pub struct Config {
     /// The processes of the set, by name.
     #[serde(default)]
     pub process: BTreeMap<String, ProcessConfig>,
+    /// This hub in a wind farm (Zenoh); without it `process.gateway` does not run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<super::fleet::FleetConfig>,
 }
 
 /// `[global]`

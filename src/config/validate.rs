@@ -184,6 +184,9 @@ impl Config {
                 format!("{spinners} spinning processes on {cores} cores; leave one core free"),
             ));
         }
+        if let Some(f) = &self.fleet {
+            f.validate()?;
+        }
         self.start_order()?;
         Ok(())
     }

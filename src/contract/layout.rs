@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use super::fleet::{Alarm, TipSummary};
 use super::messages::*;
 
 /// One field of a wire type.
@@ -135,6 +136,34 @@ pub fn layouts() -> Vec<Layout> {
             flags: u32,
             _reserved: u32,
         }),
+        layout!(TipSummary {
+            seq: u64,
+            t_start_ns: u64,
+            t_end_ns: u64,
+            t_pub_ns: u64,
+            samples: u32,
+            gaps: u32,
+            last_m: f64,
+            peak_m: f64,
+            rms_m: f64,
+            sigma_m: f64,
+            latency_p99_ns: u64,
+            flags: u32,
+            _reserved: u32,
+        }),
+        layout!(Alarm {
+            seq: u64,
+            run_ns: u64,
+            t_ns: u64,
+            t_pub_ns: u64,
+            kind: u32,
+            severity: u32,
+            subject: u32,
+            value: u32,
+            previous: u32,
+            _reserved: u32,
+            name: name,
+        }),
     ]
 }
 
@@ -154,6 +183,8 @@ mod tests {
             ("TipTruth", size_of::<TipTruth>()),
             ("BoltTruth", size_of::<BoltTruth>()),
             ("ProcessStats", size_of::<ProcessStats>()),
+            ("TipSummary", size_of::<TipSummary>()),
+            ("Alarm", size_of::<Alarm>()),
         ];
         let ls = layouts();
         assert_eq!(ls.len(), sizes.len());

@@ -3,6 +3,7 @@
 //! ([`print`]), and the time base every stamp uses ([`clock`]). Nothing here opens shared memory; [`crate::transport`] applies these values.
 
 pub mod clock;
+pub mod fleet;
 pub mod kind;
 pub mod layout;
 pub mod messages;
@@ -11,6 +12,7 @@ pub mod seq;
 pub mod service;
 pub mod spec;
 
+pub use fleet::{Alarm, SUMMARY_FLAG_EMPTY, TipSummary, alarm_kind};
 pub use kind::{ServiceKind, Stamped};
 pub use messages::*;
 pub use service::{Overflow, Qos};
