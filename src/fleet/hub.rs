@@ -219,13 +219,18 @@ impl HubLink {
                 .encoding(encoding_of::<BoltStatus>())
                 .congestion_control(CongestionControl::Drop)
                 .cache(CacheConfig::default().max_samples(1))
+                // Sequence numbers (a cache alone would need Zenoh timestamping).
+                .sample_miss_detection(MissDetectionConfig::default())
                 .publisher_detection()
                 .wait();
             match p {
                 Ok(p) => {
                     self.bolts.insert(s.bolt_id, p);
                 }
-                Err(_) => {
+                Err(e) => {
+                    if self.sent.errors == 0 {
+                        eprintln!("hub {}: declaring bolt {}: {e}", self.id, s.bolt_id);
+                    }
                     self.sent.errors += 1;
                     return;
                 }

@@ -103,8 +103,11 @@ pub fn config(mode: &'static str, e: &Endpoints) -> Result<zenoh::Config, Sessio
     set(&mut c, "connect/endpoints", &json_list(&e.connect))?;
     set(&mut c, "listen/endpoints", &json_list(&e.listen))?;
     // After an outage, try the router again every 0.5 s (Zenoh's default backs off to 4 s).
-    set(&mut c, "connect/retry/period_init_ms", "500")?;
-    set(&mut c, "connect/retry/period_max_ms", "1000")?;
+    set(
+        &mut c,
+        "connect/retry",
+        "{period_init_ms: 500, period_max_ms: 1000, period_increase_factor: 2.0}",
+    )?;
     let s = |p: &str| serde_json::to_string(p).unwrap_or_default();
     if let Some(ca) = &e.tls_root_ca {
         set(&mut c, "transport/link/tls/root_ca_certificate", &s(ca))?;
