@@ -34,18 +34,27 @@ fn router(prefix: &str, ep: &str, port: u16) -> ChildGuard {
     r
 }
 
-/// A child whose stdout lines are collected as they come.
+/// A child whose stdout lines are collected as they come; killed and reaped on drop.
 struct LiveLines {
-    _guard: ChildGuard,
+    child: std::process::Child,
     lines: Arc<Mutex<Vec<String>>>,
+}
+
+impl Drop for LiveLines {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
 }
 
 impl LiveLines {
     fn spawn(name: &str, prefix: &str, args: &[&str]) -> Self {
         let mut c = hubwatch(prefix, args);
-        c.stdout(Stdio::piped()).stderr(Stdio::null());
-        let mut g = ChildGuard::spawn(name, &mut c);
-        let out = g.child.as_mut().and_then(|c| c.stdout.take()).unwrap();
+        c.stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null());
+        let mut child = c.spawn().unwrap_or_else(|e| panic!("starting {name}: {e}"));
+        let out = child.stdout.take().unwrap();
         let lines = Arc::new(Mutex::new(Vec::new()));
         let l2 = lines.clone();
         std::thread::spawn(move || {
@@ -53,7 +62,7 @@ impl LiveLines {
                 l2.lock().unwrap().push(l);
             }
         });
-        LiveLines { _guard: g, lines }
+        LiveLines { child, lines }
     }
 
     fn json(&self) -> Vec<Value> {
