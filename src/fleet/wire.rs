@@ -91,7 +91,7 @@ pub fn decode<T: bytemuck::Pod>(data: &[u8], type_name: &'static str) -> Result<
 /// The CDR encoding of `samples` as a `sequence<AccelSample>`.
 pub fn encode_samples(samples: &[AccelSample]) -> Vec<u8> {
     let n = u32::try_from(samples.len()).unwrap_or(u32::MAX);
-    let mut v = Vec::with_capacity(12 + samples.len() * size_of::<AccelSample>());
+    let mut v = Vec::with_capacity(12 + size_of_val(samples));
     v.extend_from_slice(&CDR_LE_HEADER);
     v.extend_from_slice(&n.to_le_bytes());
     v.extend_from_slice(&[0; 4]);
