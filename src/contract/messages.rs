@@ -126,8 +126,8 @@ pub struct TipEstimate {
     pub sigma_m: f64,
     /// Measurement innovation (measured minus predicted acceleration), m/s².
     pub innovation_mps2: f64,
-    /// [`TIP_FLAG_GAP`], [`TIP_FLAG_RESET`], [`TIP_FLAG_NEW_SOURCE`]; 0 for an estimate that
-    /// follows its predecessor without a gap.
+    /// [`TIP_FLAG_GAP`], [`TIP_FLAG_RESET`], [`TIP_FLAG_NEW_SOURCE`], [`TIP_FLAG_GUARD`]; 0
+    /// for an estimate that follows its predecessor without a gap.
     pub flags: u32,
     /// Keeps the struct free of padding.
     pub _reserved: u32,
@@ -142,6 +142,9 @@ pub const TIP_FLAG_RESET: u32 = 2;
 /// `TipEstimate::flags` bit: the first estimate from a new source (a restarted publisher, or
 /// one whose `seq` moved on); see the `seq` rule in `docs/contract.md`.
 pub const TIP_FLAG_NEW_SOURCE: u32 = 4;
+/// `TipEstimate::flags` bit: the state guard reset the filter before this sample (an estimate
+/// was non-finite or beyond `[tip] guard_deflection_m`); set with [`TIP_FLAG_RESET`].
+pub const TIP_FLAG_GUARD: u32 = 8;
 
 /// One classified sweep, published by the classifier on `hubwatch/bolts`.
 #[derive(
@@ -155,7 +158,7 @@ pub const TIP_FLAG_NEW_SOURCE: u32 = 4;
     bytemuck::Zeroable,
     serde::Serialize,
 )]
-#[type_name("hubwatch.BoltStatus.v1")]
+#[type_name("hubwatch.BoltStatus.v2")]
 #[repr(C)]
 pub struct BoltStatus {
     /// +1 per status message.
@@ -168,7 +171,8 @@ pub struct BoltStatus {
     pub t_est_ns: u64,
     /// The bolt.
     pub bolt_id: u32,
-    /// 0 green, 1 yellow, 2 red, 3 invalid (then `reason` says why).
+    /// 0 unknown (no reading: never green), 1 green, 2 yellow, 3 red, 4 invalid (then `reason`
+    /// says why); see [`bolt_status`]. v1 had 0 green, so a zeroed message read as green.
     pub status: u32,
     /// Torque point estimate, ft·lbf.
     pub torque_ftlb: f64,
@@ -373,18 +377,21 @@ impl Role {
     }
 }
 
-/// Bolt status codes carried in [`BoltStatus::status`].
+/// Bolt status codes carried in [`BoltStatus::status`]. Zero is "unknown": a zeroed or
+/// default message, or a view that has had no reading, can never read as green.
 pub mod bolt_status {
+    /// No reading: nothing is known about the bolt (never sent by the classifier).
+    pub const UNKNOWN: u32 = 0;
     /// Torque above the green threshold.
-    pub const GREEN: u32 = 0;
+    pub const GREEN: u32 = 1;
     /// Torque between the red and green thresholds.
-    pub const YELLOW: u32 = 1;
+    pub const YELLOW: u32 = 2;
     /// Torque below the red threshold: loose.
-    pub const RED: u32 = 2;
+    pub const RED: u32 = 3;
     /// The sweep could not be used; `reason` says why.
-    pub const INVALID: u32 = 3;
+    pub const INVALID: u32 = 4;
 
-    /// The name of a status code.
+    /// The name of a status code (`unknown` for 0 and for any code not in the table).
     pub fn name(status: u32) -> &'static str {
         match status {
             GREEN => "green",
@@ -393,6 +400,32 @@ pub mod bolt_status {
             INVALID => "invalid",
             _ => "unknown",
         }
+    }
+
+    /// Every code with its name and meaning (for the generated `docs/contract.md`).
+    pub const TABLE: [(u32, &str, &str); 5] = [
+        (
+            UNKNOWN,
+            "unknown",
+            "no reading; never sent by the classifier, so a zeroed message is never green",
+        ),
+        (GREEN, "green", "torque above the green threshold"),
+        (
+            YELLOW,
+            "yellow",
+            "torque between the red and green thresholds",
+        ),
+        (RED, "red", "torque below the red threshold: loose"),
+        (
+            INVALID,
+            "invalid",
+            "the sweep could not be used; `reason` says why",
+        ),
+    ];
+
+    /// Whether `status` is a torque class (green, yellow or red) rather than unknown or invalid.
+    pub fn is_class(status: u32) -> bool {
+        matches!(status, GREEN | YELLOW | RED)
     }
 }
 
