@@ -112,7 +112,7 @@ fn status_with(prefix: &str, ep: &str, hubs: &[&str], bolts: usize) -> Value {
 }
 
 fn accel_by_seq(path: &std::path::Path) -> BTreeMap<u64, [u8; 32]> {
-    let r = read_recording(path).unwrap_or_else(|e| panic!("{e}"));
+    let r = read_recording(path, false).unwrap_or_else(|e| panic!("{e}"));
     r.inputs
         .iter()
         .filter_map(|m| match &m.input {
