@@ -29,6 +29,46 @@ pub enum FleetCommand {
     Query(QueryArgs),
     /// N hubs against one router: K real process sets, the rest synthetic.
     Simulate(SimulateArgs),
+    /// The scale table: router, simulator and a fleet client per hub count, measured here.
+    Bench(BenchArgs),
+}
+
+/// `hubwatch fleet bench`
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Hub counts, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,10,100")]
+    pub hubs: Vec<usize>,
+    /// Measurement window per count, s.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Print JSON rows instead of the Markdown table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl BenchArgs {
+    /// Measures every count and prints the table.
+    ///
+    /// # Errors
+    /// A count that could not be measured.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        check_secs("--seconds", self.seconds)?;
+        let exe = std::env::current_exe()?;
+        let mut rows = Vec::new();
+        for &n in &self.hubs {
+            anyhow::ensure!(n > 0, "--hubs: counts must be positive");
+            let r = crate::fleet::bench::measure(&exe, n, self.seconds)?;
+            eprintln!("fleet bench: {n} hubs measured");
+            rows.push(r);
+        }
+        if self.json {
+            writeln!(out, "{}", serde_json::to_string_pretty(&rows)?)?;
+        } else {
+            write!(out, "{}", crate::fleet::bench::markdown(&rows))?;
+        }
+        Ok(())
+    }
 }
 
 /// Where the router is, and the TLS files to reach it.
@@ -417,6 +457,7 @@ impl FleetCommand {
             FleetCommand::Watch(a) => a.run(out),
             FleetCommand::Query(a) => a.run(out),
             FleetCommand::Simulate(a) => a.run(out),
+            FleetCommand::Bench(a) => a.run(out),
         }
     }
 }

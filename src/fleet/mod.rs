@@ -13,9 +13,11 @@
 //! - [`gateway`]: `hubwatch-gateway` — iceoryx2 in, Zenoh out, never blocking the set;
 //! - [`view`]: the pure [`view::FleetView`] (JSON for `fleet status` and a web server);
 //! - [`client`]: the fleet side — status, watch, raw query to MCAP;
-//! - [`synth`], [`simulate`]: synthetic hubs and `fleet simulate` (real sets too).
+//! - [`synth`], [`simulate`]: synthetic hubs and `fleet simulate` (real sets too);
+//! - [`bench`]: `fleet bench`, the scale table.
 
 pub mod alarms;
+pub mod bench;
 pub mod client;
 pub mod gateway;
 pub mod hub;

@@ -65,6 +65,9 @@ pub struct HubView {
     pub alarms_received: u64,
     /// Alarms received again (retransmissions), ignored.
     pub alarm_duplicates: u64,
+    /// The highest alarm `seq` seen (of the latest gateway run): with `alarms_received`, what
+    /// never arrived.
+    pub alarm_max_seq: Option<u64>,
     #[serde(skip)]
     seen: BTreeSet<(u64, u64)>,
 }
@@ -114,6 +117,7 @@ impl HubView {
             return true;
         }
         self.alarms_received += 1;
+        self.alarm_max_seq = Some(self.alarm_max_seq.map_or(a.seq, |m| m.max(a.seq)));
         let name = a.name_str().into_owned();
         // An alarm replaces an open one about the same thing; a clear or a green light closes it.
         let (kind, subject) = if a.kind == CLEARED {
