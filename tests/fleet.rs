@@ -102,7 +102,10 @@ fn status_with(prefix: &str, ep: &str, hubs: &[&str], bolts: usize) -> Value {
         last = s;
         hubs.iter().all(|h| {
             let v = &last["hubs"][*h];
+            // Health comes once a second per process: the real set has four, a synthetic hub three.
+            let procs = if *h == "t/real" { 4 } else { 3 };
             v["alive"] == true
+                && v["processes"].as_object().is_some_and(|p| p.len() >= procs)
                 && v["lights"].as_object().is_some_and(|l| l.len() == bolts)
                 && v["tip"]["samples"].as_u64().is_some()
         })

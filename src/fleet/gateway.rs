@@ -1,5 +1,5 @@
 //! `hubwatch-gateway`: one hub of the set in the wind farm. Its iceoryx2 side subscribes like
-//! any tool (raw acceleration into the ring, estimates into the window, bolt statuses and
+//! any tool, polling every 10 ms (raw acceleration into the ring, estimates into the window, bolt statuses and
 //! heartbeats into the alarm monitor) and never waits on the network: everything for Zenoh
 //! goes through bounded channels with `try_send`, and a full channel is a counted drop. Its
 //! Zenoh side is a thread of its own that opens the session (retrying while the router is
@@ -27,7 +27,7 @@ use crate::contract::{
 };
 use crate::latency::heartbeat::HEARTBEAT_PERIOD;
 use crate::latency::{Heartbeat, now_ns};
-use crate::transport::run::{Activity, Wake};
+use crate::transport::run::Activity;
 use crate::transport::{
     Inputs, IoxNode, Subscriber, TransportError, WaitMode, create_node, run_loop,
 };
@@ -38,6 +38,10 @@ const DATA_QUEUE: usize = 512;
 const ALARM_QUEUE: usize = 4096;
 /// Raw requests waiting for the ring.
 const RAW_QUEUE: usize = 8;
+/// How often the gateway drains its subscriptions: the set's buffers hold `stream.buffer_s`
+/// (≥ 0.01 s, default 1 s) of samples, so a 10 ms poll loses nothing and costs 100 wake-ups a
+/// second instead of one per sample (20 000 at the default rate).
+const POLL: Duration = Duration::from_millis(10);
 
 /// What the iceoryx2 side hands the Zenoh side.
 enum Out {
@@ -338,7 +342,8 @@ pub fn run(cfg: &Config, name: &str, wait: WaitMode, restarts: u64) -> anyhow::R
         .context("no [fleet] section: the gateway has no site to join")?;
     let id = HubId::new(&fleet.site, &fleet.hub);
     let node = create_node(&cfg.global.prefix, name)?;
-    let ports = Ports::open(&node, cfg, wait.needs_notification())?;
+    // No listeners: the gateway polls (see POLL) instead of waking per sample.
+    let ports = Ports::open(&node, cfg, false)?;
     let mut hb = Heartbeat::open(&node, name, Role::Other, restarts)?;
     hb.publish()?;
     let (data_tx, data_rx) = bounded(DATA_QUEUE);
@@ -351,25 +356,15 @@ pub fn run(cfg: &Config, name: &str, wait: WaitMode, restarts: u64) -> anyhow::R
         .name("gateway-zenoh".into())
         .spawn(move || zenoh_side(zid, ends, ring_s, data_rx, alarm_rx, raw_tx, zstop))?;
     let t0 = now_ns();
-    let tick = HEARTBEAT_PERIOD.min(Duration::from_secs_f64(fleet.summary_period_s));
+    let _ = wait; // the gateway always sleeps between polls, whatever the process table says
     let mut side = Side::new(cfg, fleet, t0, data_tx, alarm_tx, raw_rx);
-    eprintln!(
-        "{name}: hub {id}, ring of {} samples, wait {wait}",
-        side.ring.capacity()
-    );
-    let inputs = Inputs::new()
-        .with(&ports.accel)
-        .with(&ports.tip)
-        .with(&ports.bolts)
-        .with(&ports.stats);
+    let cap = side.ring.capacity();
+    eprintln!("{name}: hub {id}, ring of {cap} samples, polling every {POLL:?}");
     let (mut next_hb, stale_ns) = (t0, period_ns(cfg.stream.stale_after_s));
     let hb_ns = period_ns(HEARTBEAT_PERIOD.as_secs_f64());
-    run_loop(&node, wait, &inputs, tick, |wake| {
+    run_loop(&node, WaitMode::Block, &Inputs::new(), POLL, |_| {
         let now = now_ns();
-        if wake == Wake::Data {
-            let busy = ports.drain(&mut side, now)?;
-            return Ok(if busy { Activity::Busy } else { Activity::Idle });
-        }
+        ports.drain(&mut side, now)?;
         side.tick(now);
         side.serve_raw();
         if now >= next_hb {
