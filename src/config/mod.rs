@@ -14,11 +14,13 @@
 //!   it; `config check` and `up` build every part once before anything starts).
 
 pub mod build;
+pub mod fleet;
 pub mod locate;
 pub mod overlay;
 pub mod schema;
 pub mod validate;
 
+pub use fleet::FleetConfig;
 pub use schema::{
     BoltsConfig, Config, GlobalConfig, HubConfig, ProcessConfig, RestartPolicy, SimConfig,
     StreamConfig, SupervisorConfig,

@@ -4,6 +4,7 @@
 
 pub mod bindings;
 pub mod clock;
+pub mod fleet;
 pub mod kind;
 pub mod layout;
 pub mod messages;
@@ -13,6 +14,7 @@ pub mod seq;
 pub mod service;
 pub mod spec;
 
+pub use fleet::{Alarm, SUMMARY_FLAG_EMPTY, TipSummary, alarm_kind};
 pub use kind::{ServiceKind, Stamped};
 pub use messages::*;
 pub use service::{Overflow, Qos};
