@@ -170,6 +170,41 @@ fn a_future_stamp_cannot_widen_the_jump_window() {
 }
 
 #[test]
+fn no_source_starts_from_a_future_stamp() {
+    let future = Verdict::Rejected {
+        reason: Reject::Future,
+        lost: 0,
+    };
+    let ahead = 10_000_000_000; // `hubwatch pub --fault future-stamp`: 10 s ahead
+    let mut t = tracker();
+    // Neither the first message ever nor a second publisher's (found by the chaos run: a
+    // bad publisher interleaved with the simulator made each of its messages a new source,
+    // and its future stamp reached the filter).
+    assert_eq!(t.observe(1, 0, T0_NS + ahead, T0_NS), future);
+    assert_eq!(t.last(), None);
+    assert_eq!(
+        t.observe(1, 1, T0_NS, T0_NS),
+        Verdict::NewSource(NewSource::First)
+    );
+    assert_eq!(t.observe(2, 9, T0_NS + ahead, T0_NS + 1), future);
+    assert_eq!(
+        t.last(),
+        Some((1, T0_NS)),
+        "the tracked stream is untouched"
+    );
+    assert_eq!(
+        t.observe(1, 2, T0_NS + PERIOD_NS, T0_NS + PERIOD_NS),
+        Verdict::InOrder { lost: 0 }
+    );
+    let c = *t.counters();
+    assert_eq!(
+        (c.received, c.future, c.sources, c.new_origins),
+        (4, 2, 1, 0)
+    );
+    check_invariants(&c);
+}
+
+#[test]
 fn rate_and_intervals_come_from_in_order_neighbours() {
     let mut t = tracker();
     for m in stream(&[0, 0, 0, 4, 0, 0]) {

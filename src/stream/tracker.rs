@@ -255,14 +255,23 @@ impl StreamTracker {
             t_acq_ns,
             stamp_seq: seq,
         };
+        let limit = now_ns.saturating_add(self.cfg.future_skew_ns);
+        let future = t_acq_ns > limit;
+        // A source never starts from a stamp in the future (nor does a second publisher's
+        // message, which would start one): rejected, the tracked stream untouched.
+        if future && self.last.is_none_or(|l| l.origin != origin) {
+            c.future = c.future.saturating_add(1);
+            return Verdict::Rejected {
+                reason: Reject::Future,
+                lost: 0,
+            };
+        }
         let Some(last) = self.last else {
             return self.start(msg, NewSource::First);
         };
         if origin != last.origin {
             return self.start(msg, NewSource::Origin);
         }
-        let limit = now_ns.saturating_add(self.cfg.future_skew_ns);
-        let future = t_acq_ns > limit;
         // A stamp from the future must not widen the window a jump is judged against.
         let t_eff = t_acq_ns.min(limit);
         let step = self.step(&last, seq, t_eff);
