@@ -17,6 +17,8 @@
 
 pub mod any;
 pub mod checks;
+#[cfg(test)]
+mod checks_props;
 pub mod conformance;
 pub mod echo;
 pub mod error;
