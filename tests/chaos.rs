@@ -72,6 +72,8 @@ struct Done {
     /// message `i` with `i % 10 == 9` repeats `seq` `i − 5`, so `seq` `i` is missing; the last
     /// message's own `seq` is not counted as missing (nothing follows it).
     skipped: BTreeMap<String, u64>,
+    /// Bad publishers that joined each recorded service.
+    joined: BTreeMap<String, u64>,
 }
 
 /// One random action on the running set.
@@ -117,10 +119,13 @@ fn act(rng: &mut ChaCha8Rng, p: &TestPrefix, s: &Scratch, up: &Launcher, done: &
                 "{args:?}: {st:?}\n{}",
                 bad.dump()
             );
-            if args[1] == "sweep" && args[3] == "seq-backwards" {
-                let n: u64 = args[9].parse().expect("--count");
+            if args[1] == "sweep" {
                 let service = format!("hubwatch/impedance/{}", args[5]);
-                *done.skipped.entry(service).or_default() += (n - 1) / 10;
+                *done.joined.entry(service.clone()).or_default() += 1;
+                if args[3] == "seq-backwards" {
+                    let n: u64 = args[9].parse().expect("--count");
+                    *done.skipped.entry(service).or_default() += (n - 1) / 10;
+                }
             }
             done.bad_pubs.push(args[1..args.len() - 2].join(" "));
         }
@@ -240,7 +245,7 @@ fn check_recording(r: &Recorded) {
 }
 
 /// The recorder's own report against the file and the chaos: what it says it wrote is in the
-/// file, it lost nothing, and it heard every kill of a producer as a publisher restart.
+/// file, it lost only what bad publishers skipped, and every publisher it heard was real.
 fn check_recorder(stdout: &str, r: &Recorded, done: &Done) {
     let reports: Vec<serde_json::Value> = serde_json::from_str(stdout).expect("record --json");
     assert_eq!(reports.len(), r.per_service.len(), "{stdout}");
@@ -259,9 +264,16 @@ fn check_recorder(stdout: &str, r: &Recorded, done: &Done) {
             "hubwatch/bolts" => "classifier",
             _ => "sensor-sim",
         };
+        // Every publisher it heard is a real one: the first producer, one per kill (a run
+        // killed before it published on this service is not heard), one per bad publisher.
         let kills = done.kills.get(producer).copied().unwrap_or(0);
-        let restarts = rep["restarts"].as_u64().unwrap_or(0);
-        assert!(restarts >= kills, "{producer} killed {kills} times: {rep}");
+        let joined = done.joined.get(service).copied().unwrap_or(0);
+        let heard = rep["publishers"].as_u64().unwrap_or(0);
+        assert!(
+            (1..=1 + kills + joined).contains(&heard),
+            "{producer} killed {kills} times, {joined} bad publisher(s): {rep}"
+        );
+        assert_eq!(rep["restarts"].as_u64(), Some(heard - 1), "{rep}");
     }
 }
 
