@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 
+use crate::model::InputHold;
 use crate::model::analytic::ConvergenceTable;
 use crate::plot::tip as plots;
 use crate::sim::tip::Hold;
@@ -30,7 +31,7 @@ pub struct EvalTipArgs {
     pub quick: bool,
     /// RNG seeds of the truth runs: one (`3`), a range (`1-8`) or a list (`1,4,9`). Each cell
     /// is printed as mean ± spread over them, each target as met in k/n (met: k ≥ 7/8 n).
-    #[arg(long, default_value = "1", value_parser = parse_seeds)]
+    #[arg(long, alias = "seed", default_value = "1", value_parser = parse_seeds)]
     pub seeds: Seeds,
     /// Force interpolation of the mismatched truth: foh (continuous) or zoh (staircase).
     #[arg(long, default_value = "foh")]
@@ -38,13 +39,21 @@ pub struct EvalTipArgs {
     /// Exact sub-steps per sample of the mismatched truth.
     #[arg(long, default_value_t = 10)]
     pub truth_oversample: usize,
+    /// The filter models' input hold: zoh (force held over a sample) or foh (linear between
+    /// samples; GDM always runs zoh).
+    #[arg(long, default_value = "zoh")]
+    pub input_hold: InputHold,
 }
 
 /// A list of seeds (`--seeds`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Seeds(pub Vec<u64>);
 
-fn parse_seeds(s: &str) -> Result<Seeds, String> {
+/// Parses `--seeds`: `N`, `A-B` or `N,M,…` (1–64 seeds).
+///
+/// # Errors
+/// A message naming the value and the accepted forms.
+pub fn parse_seeds(s: &str) -> Result<Seeds, String> {
     let bad = || format!("seeds {s:?}: expected N, A-B (A ≤ B, at most 64 seeds) or N,M,…");
     let seeds: Vec<u64> = if let Some((a, b)) = s.split_once('-') {
         let (a, b) = (a.trim().parse::<u64>(), b.trim().parse::<u64>());
@@ -75,6 +84,7 @@ impl EvalTipArgs {
             truth_hold: self.truth_hold,
             truth_oversample: self.truth_oversample,
             keep_traces: self.plot.is_some(),
+            input_hold: self.input_hold,
         };
         let origin = Instant::now();
         let clock = || origin.elapsed().as_nanos() as u64;
@@ -125,8 +135,9 @@ fn print_matrix(
     let spec = &reports[0].spec;
     writeln!(
         out,
-        "tip-deflection evaluation: 1 kHz, 40 s, {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
+        "tip-deflection evaluation: 1 kHz, 40 s, {}; filter input hold {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
         seeds_label(seeds),
+        spec.input_hold,
         spec.truth_hold,
         spec.truth_oversample
     )?;
@@ -134,7 +145,7 @@ fn print_matrix(
         out,
         "dynamic band = zero-phase 4th-order Butterworth high-pass at f1/3 on truth and estimate, scored without\n\
          3/f_c at each end; events = per-impulse band peak errors (median, p90 of |e|, worst); 2σ cov = share of\n\
-         samples with |raw error| ≤ 2σ (filter's own σ)\n"
+         samples with |raw error| ≤ 2σ (filter's own σ); NIS = mean innovation²/predicted variance (1 if honest)\n"
     )?;
     writeln!(
         out,
@@ -154,7 +165,7 @@ fn print_matrix(
             .fold(f64::INFINITY, f64::min);
         writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} |",
             r.preset,
             r.excitation,
             r.variant.name(),
@@ -168,6 +179,7 @@ fn print_matrix(
             cell(&col(&|r| Some(r.raw.peak_pct)), true, 2),
             cell(&col(&|r| Some(r.raw.nrmse_pct)), false, 1),
             cell(&col(&|r| Some(r.coverage_pct)), false, 1),
+            cell(&col(&|r| r.nis), false, 3),
             ns
         )?;
     }
@@ -278,4 +290,20 @@ fn write_figures(out: &mut dyn Write, dir: &Path, report: &MatrixReport) -> anyh
     let path = plots::convergence(dir, &ConvergenceTable::blade()?)?;
     writeln!(out, "wrote {}", path.display())?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_parse_as_one_a_range_or_a_list() {
+        assert_eq!(parse_seeds("3"), Ok(Seeds(vec![3])));
+        assert_eq!(parse_seeds("1-8"), Ok(Seeds((1..=8).collect())));
+        assert_eq!(parse_seeds("1, 4,9"), Ok(Seeds(vec![1, 4, 9])));
+        for bad in ["", "8-1", "1-100", "x", "1-", "1,,2"] {
+            let e = parse_seeds(bad).unwrap_err();
+            assert!(e.contains(&format!("{bad:?}")), "{bad}: {e}");
+        }
+    }
 }
