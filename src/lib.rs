@@ -34,6 +34,7 @@ pub mod bolts;
 pub mod cli;
 pub mod config;
 pub mod contract;
+pub mod dashboard;
 pub mod formats;
 pub mod impedance;
 pub mod kalman;

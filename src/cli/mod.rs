@@ -5,7 +5,7 @@
 //!
 //! One file per area: [`tip`] (model, simulate tip, estimate, eval tip), [`bolts`] (simulate
 //! bolts, calibrate, classify, eval bolts), [`ipc`] (contract, config, echo, hz, clean),
-//! [`hardware`] (check-source, record, replay), [`publish`] (pub), [`set`] (up, status),
+//! [`hardware`] (check-source, record, replay), [`publish`] (pub), [`set`] (up, status, top, logs),
 //! [`bench`]; [`common`] holds what several share (which set, a tool's node).
 
 use std::io::Write;
@@ -37,6 +37,10 @@ pub enum Command {
     Up(set::UpArgs),
     /// Show a running set's processes, from their heartbeats.
     Status(set::StatusArgs),
+    /// The live dashboard of a running set (from another terminal).
+    Top(set::TopArgs),
+    /// Print (or follow) the log files of a run: every process's output, timestamped.
+    Logs(set::LogsArgs),
     /// Print the message contract: services, type names, sizes, alignments, QoS.
     Contract(ipc::ContractArgs),
     /// Show or check the configuration.
@@ -101,6 +105,8 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
     match &cli.command {
         Command::Up(a) => a.run(out),
         Command::Status(a) => a.run(out),
+        Command::Top(a) => a.run(out),
+        Command::Logs(a) => a.run(out),
         Command::Contract(a) => a.run(out),
         Command::Config(c) => c.run(out),
         Command::Echo(a) => a.run(out),

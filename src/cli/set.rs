@@ -1,5 +1,6 @@
-//! The process-set subcommands: `up` (the main job) and `status` (a running set, from another
-//! terminal).
+//! The process-set subcommands: `up` (the main job), and from another terminal `status` (a
+//! running set, once), `top` (the dashboard attached to a running set) and `logs` (the log
+//! files of a run).
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -7,7 +8,8 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::common::SetArgs;
-use crate::supervise::{self, UpOptions};
+use crate::dashboard::{self, top};
+use crate::supervise::{self, UpOptions, logdir};
 
 /// `hubwatch up`
 #[derive(Debug, Args)]
@@ -21,10 +23,14 @@ pub struct UpArgs {
     /// Also write the final summary as JSON to this file.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
-    /// Never redraw the status in place, even on a terminal: append plain blocks (for logs
-    /// and the system journal).
+    /// No dashboard, even on a terminal: append plain status blocks and the children's lines
+    /// (for logs and the system journal; also what any non-terminal output gets).
     #[arg(long)]
     pub plain: bool,
+    /// Write the run's logs under this directory, in `<prefix>/<run>/` (default:
+    /// `$XDG_STATE_HOME/hubwatch`, or `~/.local/state/hubwatch`).
+    #[arg(long, env = "HUBWATCH_LOG_DIR", value_name = "DIR")]
+    pub log_dir: Option<PathBuf>,
     #[command(flatten)]
     set: SetArgs,
 }
@@ -46,8 +52,20 @@ impl UpArgs {
             without: self.without.clone(),
             summary_json: self.summary_json.clone(),
             tty: !self.plain && std::io::stdout().is_terminal(),
+            log_dir: self.log_dir.clone(),
         };
-        let summary = supervise::up(&cfg, &opts, out)?;
+        let summary = if opts.tty {
+            let setup = dashboard::Setup::from_config(&cfg);
+            match dashboard::Dashboard::open(&cfg.global.prefix, setup) {
+                Ok(mut d) => supervise::up_with(&cfg, &opts, &mut d, out)?,
+                Err(e) => {
+                    writeln!(out, "hubwatch up: no dashboard ({e}); plain text follows")?;
+                    supervise::up(&cfg, &opts, out)?
+                }
+            }
+        } else {
+            supervise::up(&cfg, &opts, out)?
+        };
         if summary.failed {
             anyhow::bail!("the set stopped: {}", summary.stopped_because);
         }
@@ -73,5 +91,115 @@ impl StatusArgs {
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         let cfg = self.set.load()?;
         supervise::status::run(&cfg, self.seconds, out)
+    }
+}
+
+/// `hubwatch top`
+#[derive(Debug, Args)]
+pub struct TopArgs {
+    /// Print one frame as text, COLSxROWS (e.g. `100x30`), after listening `--seconds`, instead
+    /// of taking the terminal.
+    #[arg(long, value_name = "COLSxROWS", value_parser = parse_size)]
+    pub once: Option<(u16, u16)>,
+    /// With `--once`: how long to listen first, s.
+    #[arg(long, default_value_t = 1.5)]
+    pub seconds: f64,
+    /// Where the set's logs are (as `up --log-dir`).
+    #[arg(long, env = "HUBWATCH_LOG_DIR", value_name = "DIR")]
+    pub log_dir: Option<PathBuf>,
+    #[command(flatten)]
+    set: SetArgs,
+}
+
+/// `100x30` → (100, 30), at least 40×12.
+fn parse_size(s: &str) -> Result<(u16, u16), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}`: give COLSxROWS, e.g. 100x30"))?;
+    let w: u16 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: columns `{w}` is not a number"))?;
+    let h: u16 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: rows `{h}` is not a number"))?;
+    if w < 40 || h < 12 || w > 1000 || h > 1000 {
+        return Err(format!("`{s}`: give 40x12 to 1000x1000"));
+    }
+    Ok((w, h))
+}
+
+impl TopArgs {
+    /// Shows the dashboard of a running set.
+    ///
+    /// # Errors
+    /// No set runs with this prefix; no usable terminal; transport failures.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let cfg = self.set.load()?;
+        if self.once.is_none() && !std::io::stdout().is_terminal() {
+            anyhow::bail!("hubwatch top needs a terminal; use --once COLSxROWS for one text frame");
+        }
+        let opts = top::TopOptions {
+            once: self.once,
+            listen_s: self.seconds,
+            log_dir: self.log_dir.clone(),
+        };
+        top::run(&cfg, &opts, out)
+    }
+}
+
+/// `hubwatch logs`
+#[derive(Debug, Args)]
+pub struct LogsArgs {
+    /// Only this process's log (e.g. `classifier`, or `launcher` for the launcher's own);
+    /// all of them, merged in time order, when left out.
+    pub process: Option<String>,
+    /// Keep printing what is appended (until Ctrl-C).
+    #[arg(long, short = 'f')]
+    pub follow: bool,
+    /// Only the last N lines.
+    #[arg(long, short = 'n', value_name = "N")]
+    pub tail: Option<usize>,
+    /// The run to read (its id, as `--list` shows; default: the newest).
+    #[arg(long, value_name = "ID")]
+    pub run: Option<String>,
+    /// List the runs of the prefix instead.
+    #[arg(long)]
+    pub list: bool,
+    /// Where the logs are (as `up --log-dir`).
+    #[arg(long, env = "HUBWATCH_LOG_DIR", value_name = "DIR")]
+    pub log_dir: Option<PathBuf>,
+    #[command(flatten)]
+    set: SetArgs,
+}
+
+impl LogsArgs {
+    /// Prints the logs of a run.
+    ///
+    /// # Errors
+    /// No such run or process; unreadable files.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let cfg = self.set.load()?;
+        let base = logdir::base(self.log_dir.as_deref())?;
+        let prefix = &cfg.global.prefix;
+        if self.list {
+            for r in logdir::runs(&base, prefix) {
+                writeln!(out, "{r}  {}", base.join(prefix).join(&r).display())?;
+            }
+            return Ok(());
+        }
+        let dir = logdir::run_dir(&base, prefix, self.run.as_deref())?;
+        let files = logdir::files(&dir, self.process.as_deref())?;
+        for l in logdir::read(&files, self.tail)? {
+            writeln!(out, "{l}")?;
+        }
+        if self.follow {
+            out.flush()?;
+            let node =
+                crate::transport::create_node(prefix, &format!("logs-{}", std::process::id()))?;
+            logdir::follow(&files, out, || crate::transport::stop_requested(&node))?;
+        }
+        Ok(())
     }
 }

@@ -112,11 +112,17 @@ impl Supervised {
         }
     }
 
-    /// Starts the process with the set's environment.
+    /// Starts the process with the set's environment, its stdout and stderr captured by `logs`.
     ///
     /// # Errors
     /// The program cannot be started (not found, not executable); the message names it.
-    pub fn spawn(&mut self, config_path: &Path, prefix: &str, now_ns: u64) -> anyhow::Result<()> {
+    pub fn spawn(
+        &mut self,
+        config_path: &Path,
+        prefix: &str,
+        now_ns: u64,
+        logs: &super::logs::LogSink,
+    ) -> anyhow::Result<()> {
         let program = resolve_program(&self.cfg.command);
         let mut cmd = Command::new(&program);
         cmd.args(&self.cfg.args)
@@ -126,6 +132,8 @@ impl Supervised {
             .env(env::WAIT, self.cfg.wait.as_str())
             .env(env::RESTARTS, self.restarts.to_string())
             .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
             .process_group(0);
         // Only the launcher speaks to systemd for the set.
         for v in super::systemd::ENV_VARS {
@@ -152,13 +160,23 @@ impl Supervised {
                 Ok(())
             });
         }
-        let child = cmd.spawn().map_err(|e| {
+        let mut child = cmd.spawn().map_err(|e| {
             anyhow::anyhow!(
                 "starting process {} ({}): {e}",
                 self.name,
                 program.display()
             )
         })?;
+        logs.capture(&self.name, &mut child);
+        logs.say(
+            &self.name,
+            &format!(
+                "started {} (pid {}, run {})",
+                program.display(),
+                child.id(),
+                self.restarts + 1
+            ),
+        );
         self.child = Some(child);
         self.state = State::Starting;
         self.started_ns = now_ns;

@@ -12,12 +12,17 @@
 //! the children read into a fresh private directory. After the stop it removes all of that.
 
 pub mod child;
+pub mod cpu;
 pub mod ladder;
+pub mod live;
+pub mod logdir;
+pub mod logs;
 pub mod monitor;
 pub mod runtime;
 pub mod signals;
 pub mod status;
 pub mod systemd;
+pub mod trace;
 pub mod view;
 
 use std::io::Write;
@@ -30,6 +35,9 @@ use crate::config::Config;
 use crate::latency::now_ns;
 use crate::transport::{self, cleanup, create_node, service_exists};
 use child::{State, Supervised, describe_exit};
+use cpu::CpuMeter;
+use live::{Control, Live, Plain, Tick};
+use logs::LogSink;
 use monitor::Monitor;
 use systemd::Systemd;
 use view::Summary;
@@ -43,11 +51,16 @@ pub struct UpOptions {
     pub without: Vec<String>,
     /// Also write the summary as JSON here.
     pub summary_json: Option<PathBuf>,
-    /// Redraw the status in place (a terminal); otherwise append plain blocks.
+    /// Redraw the plain status in place (a terminal); otherwise append plain blocks.
     pub tty: bool,
+    /// The base of the log directories (default: [`logdir::base`]'s state directory).
+    pub log_dir: Option<PathBuf>,
 }
 
 const LOOP_PERIOD: Duration = Duration::from_millis(10);
+
+/// How often the launcher reads its children's CPU time.
+const CPU_PERIOD_NS: u64 = 1_000_000_000;
 
 /// The launcher's node name; a live node of this name means a set runs on the prefix.
 pub const LAUNCHER_NODE: &str = "launcher";
@@ -55,18 +68,37 @@ pub const LAUNCHER_NODE: &str = "launcher";
 /// Why the set stopped when a signal stopped it (any of SIGINT, SIGTERM, SIGHUP, SIGQUIT).
 pub const STOPPED_BY_SIGNAL: &str = "signal";
 
+/// Why the set stopped when the person at the dashboard pressed `q`.
+pub const STOPPED_BY_QUIT: &str = "quit";
+
 fn ns(s: f64) -> u64 {
     (s.max(0.0) * 1e9) as u64
 }
 
-/// Runs the set until the duration passes, a signal arrives, or a process fails beyond its
-/// budget; returns the summary (also printed to `out`).
+/// Runs the set with the plain text view; see [`up_with`].
+///
+/// # Errors
+/// As [`up_with`].
+pub fn up(cfg: &Config, opts: &UpOptions, out: &mut dyn Write) -> anyhow::Result<Summary> {
+    let mut plain = Plain::new(cfg.supervisor.status_period_s, opts.tty);
+    up_with(cfg, opts, &mut plain, out)
+}
+
+/// Runs the set until the duration passes, a signal arrives, the view asks to quit, or a
+/// process fails beyond its budget; shows it through `live`; returns the summary (also printed
+/// to `out` after the view has finished).
 ///
 /// # Errors
 /// The prefix is in use (its lock is held, or a launcher node of it is alive), the runtime
-/// directory is not private, a process cannot be started or does not become ready, or
-/// transport failures. Whatever was started is stopped and cleaned up in every case.
-pub fn up(cfg: &Config, opts: &UpOptions, out: &mut dyn Write) -> anyhow::Result<Summary> {
+/// directory is not private, the log directory cannot be created, a process cannot be started
+/// or does not become ready, or transport failures. Whatever was started is stopped and
+/// cleaned up in every case.
+pub fn up_with(
+    cfg: &Config,
+    opts: &UpOptions,
+    live: &mut dyn Live,
+    out: &mut dyn Write,
+) -> anyhow::Result<Summary> {
     let prefix = cfg.global.prefix.clone();
     for w in &opts.without {
         if !cfg.process.contains_key(w) {
@@ -90,14 +122,19 @@ pub fn up(cfg: &Config, opts: &UpOptions, out: &mut dyn Write) -> anyhow::Result
             "prefix {prefix} is in use by a running hubwatch set (a live launcher node); stop it or use another prefix"
         );
     }
+    let (log_dir, _) = logdir::create_run(&logdir::base(opts.log_dir.as_deref())?, &prefix)?;
+    let logs = LogSink::new(Some(&log_dir));
+    logs.say(LAUNCHER_NODE, &format!("logs: {}", log_dir.display()));
     if stale.dead_nodes_removed > 0 || !stale.files_removed.is_empty() || !stale_dirs.is_empty() {
-        writeln!(
-            out,
-            "cleaned prefix {prefix}: {} dead node(s), {} stale file(s), {} stale run directory(ies)",
-            stale.dead_nodes_removed,
-            stale.files_removed.len(),
-            stale_dirs.len()
-        )?;
+        logs.say(
+            LAUNCHER_NODE,
+            &format!(
+                "cleaned prefix {prefix}: {} dead node(s), {} stale file(s), {} stale run directory(ies)",
+                stale.dead_nodes_removed,
+                stale.files_removed.len(),
+                stale_dirs.len()
+            ),
+        );
     }
     let run_dir = runtime::RunDir::create(&base, &prefix, &cfg.to_toml()?)?;
     let order = cfg.start_order()?;
@@ -107,25 +144,72 @@ pub fn up(cfg: &Config, opts: &UpOptions, out: &mut dyn Write) -> anyhow::Result
         .map(|n| Supervised::new(n, cfg.process[*n].clone()))
         .collect();
     let mut sd = Systemd::from_env();
-    let result = supervise(cfg, opts, &mut procs, run_dir.config_path(), &mut sd, out);
+    let mut io = Io {
+        live,
+        logs: &logs,
+        out,
+    };
+    let result = supervise(
+        cfg,
+        opts,
+        &mut procs,
+        run_dir.config_path(),
+        &mut sd,
+        &mut io,
+    );
     // Every process has exited and our node is gone: nothing of the prefix may remain.
     let _ = cleanup::clean_prefix(&prefix);
     drop(run_dir);
     if let Some(e) = sd.error.take() {
-        let _ = writeln!(out, "hubwatch up: {e}");
+        logs.say(LAUNCHER_NODE, &format!("hubwatch up: {e}"));
     }
-    let summary = result?;
+    let _ = io.pump();
+    io.live.finish();
+    let mut summary = result?;
+    summary.log_dir = Some(log_dir.display().to_string());
+    for p in &mut summary.processes {
+        if p.last_exit.as_deref().is_some_and(|e| e != "exit 0") {
+            p.last_stderr = logs.last_stderr(&p.name);
+        }
+    }
     // Written first: after a hang-up the terminal may be gone, the file is not.
     if let Some(p) = &opts.summary_json {
         std::fs::write(p, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("writing {}", p.display()))?;
     }
-    let printed = write!(out, "{}", view::summary_text(&summary)).and_then(|()| out.flush());
+    let text = view::summary_text(&summary);
+    if let Ok(mut f) = std::fs::File::create(log_dir.join("summary.txt")) {
+        let _ = f.write_all(text.as_bytes());
+    }
+    let printed = write!(io.out, "{text}").and_then(|()| io.out.flush());
     // A reader that went away with a signal (a closed terminal) is no failure of the set.
     if summary.stopped_because != STOPPED_BY_SIGNAL {
         printed?;
     }
     Ok(summary)
+}
+
+/// Where the launcher's words go: the log files and the live view (which writes to `out`).
+struct Io<'a> {
+    live: &'a mut dyn Live,
+    logs: &'a LogSink,
+    out: &'a mut dyn Write,
+}
+
+impl Io<'_> {
+    /// A launcher line about `process` (or the set, as [`LAUNCHER_NODE`]).
+    fn say(&mut self, process: &str, text: &str) -> anyhow::Result<()> {
+        self.logs.say(process, text);
+        self.pump()
+    }
+
+    /// Hands the lines that arrived to the view.
+    fn pump(&mut self) -> anyhow::Result<()> {
+        for l in self.logs.drain() {
+            self.live.line(&l, &mut *self.out)?;
+        }
+        Ok(())
+    }
 }
 
 /// Creates the launcher's node, runs the set and always stops it; returns the summary.
@@ -135,15 +219,20 @@ fn supervise(
     procs: &mut [Supervised],
     config_path: &Path,
     sd: &mut Systemd,
-    out: &mut dyn Write,
+    io: &mut Io<'_>,
 ) -> anyhow::Result<Summary> {
     let node = create_node(&cfg.global.prefix, LAUNCHER_NODE)?;
     // After the node: iceoryx2 installs its own handlers (SIGQUIT among them) on its first
     // wait, inside create_node, and would replace ours if it came second.
     signals::install()?;
     let mut mon = Monitor::open(&node, cfg)?;
-    let r = run(cfg, opts, &node, &mut mon, procs, config_path, sd, out);
+    let r = run(cfg, opts, &node, &mut mon, procs, config_path, sd, io);
     sd.stopping(r.as_ref().map_or("error", |(why, _)| why.as_str()));
+    if let Ok((why, _)) = &r
+        && why != STOPPED_BY_SIGNAL
+    {
+        let _ = io.say(LAUNCHER_NODE, &format!("stopping the set ({why})"));
+    }
     ladder::stop_all(&cfg.supervisor, procs);
     // The children are reaped: their final heartbeats are all in our buffer now.
     let _ = mon.poll();
@@ -172,24 +261,24 @@ fn run(
     procs: &mut [Supervised],
     config_path: &Path,
     sd: &mut Systemd,
-    out: &mut dyn Write,
+    io: &mut Io<'_>,
 ) -> anyhow::Result<(String, u64)> {
-    let sup = &cfg.supervisor;
     let prefix = &cfg.global.prefix;
     let t0 = now_ns();
     let end = opts.duration_s.map(|d| t0 + ns(d));
-    let mut next_status = t0 + ns(sup.status_period_s);
-    let mut drawn_lines = 0usize;
-    let signalled = |out: &mut dyn Write| {
+    let mut cpu = CpuMeter::default();
+    let mut next_cpu = t0;
+    let signalled = |io: &mut Io<'_>| {
         if let Some(sig) = signals::requested() {
             // Best effort: after a hang-up nobody may be reading.
-            let _ = writeln!(out, "hubwatch up: {}: stopping the set", signals::name(sig));
+            let text = format!("hubwatch up: {}: stopping the set", signals::name(sig));
+            let _ = io.say(LAUNCHER_NODE, &text);
         }
         Ok((STOPPED_BY_SIGNAL.to_string(), t0))
     };
     loop {
         if stop_signal(node, LOOP_PERIOD) {
-            return signalled(out);
+            return signalled(io);
         }
         mon.poll()?;
         let now = now_ns();
@@ -200,88 +289,111 @@ fn run(
         // A signal that arrived during this pass: children may already be exiting because of
         // it (a service manager signals them too); that is a stop, not a crash.
         if stop_signal(node, Duration::ZERO) {
-            return signalled(out);
+            return signalled(io);
         }
-        // Hung processes: silent past the limit. Killed here, restarted below like a crash.
-        for p in procs.iter_mut() {
-            if p.state == State::Ready && p.cfg.heartbeat {
-                let silent = mon.silent_for_ns(&p.name, p.started_ns, now);
-                if silent > ns(sup.hung_after_s) {
-                    p.hangs += 1;
-                    p.state = State::Hung;
-                    p.signal(libc::SIGKILL);
-                    writeln!(
-                        out,
-                        "process {} hung (no heartbeat for {:.1} s); killing it (SIGKILL)",
-                        p.name,
-                        silent as f64 * 1e-9
-                    )?;
-                    sd.status(&format!("{} hung; restarting it", p.name));
-                }
+        if let Some(why) = supervise_pass(cfg, mon, procs, config_path, sd, io, now)? {
+            return Ok((why, t0));
+        }
+        start_ready(cfg, opts, node, mon, procs, config_path, now, io.logs)?;
+        if !sd.ready_sent() && procs.iter().all(|p| p.state == State::Ready) {
+            let text = format!("ready: {} processes on prefix {prefix}", procs.len());
+            io.say(LAUNCHER_NODE, &format!("hubwatch up: {text}"))?;
+            sd.ready(&text);
+        }
+        if now >= next_cpu {
+            next_cpu = now + CPU_PERIOD_NS;
+            let pids: Vec<u32> = procs.iter().filter_map(Supervised::pid).collect();
+            cpu.sample(&pids, now);
+        }
+        io.pump()?;
+        let tick = Tick {
+            procs: &*procs,
+            mon: &*mon,
+            cpu: &cpu,
+            uptime_s: (now - t0) as f64 * 1e-9,
+            prefix,
+            now_ns: now,
+        };
+        if io.live.tick(&tick, &mut *io.out)? == Control::Quit {
+            return Ok((STOPPED_BY_QUIT.into(), t0));
+        }
+    }
+}
+
+/// One pass over the processes: kills the hung ones, reaps exits, restarts what is due.
+/// Returns why the set must stop, if it must.
+fn supervise_pass(
+    cfg: &Config,
+    mon: &Monitor,
+    procs: &mut [Supervised],
+    config_path: &Path,
+    sd: &mut Systemd,
+    io: &mut Io<'_>,
+    now: u64,
+) -> anyhow::Result<Option<String>> {
+    let sup = &cfg.supervisor;
+    // Hung processes: silent past the limit. Killed here, restarted below like a crash.
+    for p in procs.iter_mut() {
+        if p.state == State::Ready && p.cfg.heartbeat {
+            let silent = mon.silent_for_ns(&p.name, p.started_ns, now);
+            if silent > ns(sup.hung_after_s) {
+                p.hangs += 1;
+                p.state = State::Hung;
+                p.signal(libc::SIGKILL);
+                let text = format!(
+                    "process {} hung (no heartbeat for {:.1} s); killing it (SIGKILL)",
+                    p.name,
+                    silent as f64 * 1e-9
+                );
+                io.say(&p.name, &text)?;
+                sd.status(&format!("{} hung; restarting it", p.name));
             }
         }
-        // Exits and restarts.
-        for p in procs.iter_mut() {
-            if let Some(status) = p.poll_exit() {
-                match p.after_exit(&status, sup, now) {
-                    Ok(Some(delay)) => writeln!(
-                        out,
+    }
+    // Exits and restarts.
+    for p in procs.iter_mut() {
+        if let Some(status) = p.poll_exit() {
+            match p.after_exit(&status, sup, now) {
+                Ok(Some(delay)) => {
+                    let text = format!(
                         "process {} ended ({}); restart {} in {:.2} s",
                         p.name,
                         describe_exit(&status),
                         p.restarts + 1,
                         delay as f64 * 1e-9
-                    )?,
-                    Ok(None) => {
-                        return Ok((
-                            format!("process {} ended ({})", p.name, describe_exit(&status)),
-                            t0,
-                        ));
-                    }
-                    Err(n) => {
-                        return Ok((
-                            format!(
-                                "process {} crashed {n} times within {} s ({}); giving up",
-                                p.name,
-                                sup.restart_window_s,
-                                describe_exit(&status)
-                            ),
-                            t0,
-                        ));
-                    }
+                    );
+                    io.say(&p.name, &text)?;
+                }
+                Ok(None) => {
+                    let why = format!("process {} ended ({})", p.name, describe_exit(&status));
+                    io.say(&p.name, &why)?;
+                    return Ok(Some(why));
+                }
+                Err(n) => {
+                    let why = format!(
+                        "process {} crashed {n} times within {} s ({}); giving up",
+                        p.name,
+                        sup.restart_window_s,
+                        describe_exit(&status)
+                    );
+                    io.say(&p.name, &why)?;
+                    return Ok(Some(why));
                 }
             }
-            if let State::Backoff(due) = p.state
-                && now >= due
-            {
-                p.restarts += 1;
-                p.spawn(config_path, prefix, now)?;
-            }
         }
-        start_ready(cfg, opts, node, mon, procs, config_path, now)?;
-        if !sd.ready_sent() && procs.iter().all(|p| p.state == State::Ready) {
-            let text = format!("ready: {} processes on prefix {prefix}", procs.len());
-            writeln!(out, "hubwatch up: {text}")?;
-            sd.ready(&text);
-        }
-        if now >= next_status {
-            next_status += ns(sup.status_period_s);
-            let text = view::status_text(procs, mon, (now - t0) as f64 * 1e-9, prefix, now);
-            if opts.tty && drawn_lines > 0 {
-                write!(out, "\x1b[{drawn_lines}F\x1b[J")?;
-            }
-            drawn_lines = text.lines().count();
-            write!(out, "{text}")?;
-            if !opts.tty {
-                writeln!(out)?;
-            }
-            out.flush()?;
+        if let State::Backoff(due) = p.state
+            && now >= due
+        {
+            p.restarts += 1;
+            p.spawn(config_path, &cfg.global.prefix, now, io.logs)?;
         }
     }
+    Ok(None)
 }
 
 /// Starts the pending processes whose dependencies are ready, and marks started ones ready
 /// once their heartbeat and services are there.
+#[allow(clippy::too_many_arguments)]
 fn start_ready(
     cfg: &Config,
     opts: &UpOptions,
@@ -290,6 +402,7 @@ fn start_ready(
     procs: &mut [Supervised],
     config_path: &Path,
     now: u64,
+    logs: &LogSink,
 ) -> anyhow::Result<()> {
     let sup = &cfg.supervisor;
     for i in 0..procs.len() {
@@ -302,7 +415,7 @@ fn start_ready(
                             .any(|q| &q.name == d && q.state == State::Ready)
                 });
                 if deps_ready {
-                    procs[i].spawn(config_path, &cfg.global.prefix, now)?;
+                    procs[i].spawn(config_path, &cfg.global.prefix, now, logs)?;
                 }
             }
             State::Starting => {

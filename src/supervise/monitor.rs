@@ -14,6 +14,8 @@ use crate::latency::heartbeat::Counters;
 use crate::latency::{LatencyHistogram, Percentiles};
 use crate::transport::{IoxNode, Subscriber, TransportError};
 
+use super::trace::TipTrace;
+
 /// The latest heartbeat of one process, with rates from the two latest heartbeats.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ProcView {
@@ -83,7 +85,14 @@ pub struct BoltView {
     pub true_torque_ftlb: Option<f64>,
     /// Status messages received.
     pub readings: u64,
+    /// The latest light changes: (status time `t_est_ns`, status), oldest first, at most
+    /// [`CHANGES_KEPT`].
+    #[serde(skip)]
+    pub changes: std::collections::VecDeque<(u64, u32)>,
 }
+
+/// Light changes kept per bolt for the live views.
+pub const CHANGES_KEPT: usize = 16;
 
 /// Running error of the tip estimate against truth (raw deflection, matched by `seq`).
 #[derive(Debug, Clone, Copy, Default, Serialize)]
@@ -155,6 +164,8 @@ pub struct Monitor {
     pub last_tip: Option<TipEstimate>,
     /// Per bolt.
     pub bolts_view: BTreeMap<u32, BoltView>,
+    /// The recent tip signal for the live views.
+    pub tip_trace: TipTrace,
 }
 
 impl Monitor {
@@ -199,7 +210,8 @@ impl Monitor {
         })
     }
 
-    fn empty() -> Monitor {
+    /// A monitor with no subscriptions (its state is filled by hand: tests, replays).
+    pub fn empty() -> Monitor {
         Monitor {
             stats: None,
             tip: None,
@@ -220,6 +232,7 @@ impl Monitor {
             tip_estimates: 0,
             last_tip: None,
             bolts_view: BTreeMap::new(),
+            tip_trace: TipTrace::new(),
         }
     }
 
@@ -265,9 +278,16 @@ impl Monitor {
             self.tip_latency
                 .record(e.t_est_ns.saturating_sub(e.t_acq_ns));
             let t = self.truth_ring[(e.source_seq as usize) & (TRUTH_RING - 1)];
-            if t.seq == e.source_seq && e.deflection_m.is_finite() {
-                self.tip_accuracy.add(e.deflection_m, t.deflection_m);
+            let truth = if t.seq == e.source_seq {
+                t.deflection_m
+            } else {
+                f64::NAN
+            };
+            if truth.is_finite() && e.deflection_m.is_finite() {
+                self.tip_accuracy.add(e.deflection_m, truth);
             }
+            self.tip_trace
+                .push(e.t_acq_ns, e.deflection_m, truth, e.sigma_m);
             self.last_tip = Some(e);
         }
         while let Some(t) = recv(&self.truth_bolts)? {
@@ -283,6 +303,10 @@ impl Monitor {
             let name = bolt_status::name(b.status);
             if v.transitions.last() != Some(&name) {
                 v.transitions.push(name);
+                if v.changes.len() == CHANGES_KEPT {
+                    v.changes.pop_front();
+                }
+                v.changes.push_back((b.t_est_ns, b.status));
             }
             v.last = b;
             v.readings += 1;

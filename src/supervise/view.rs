@@ -39,6 +39,8 @@ pub struct ProcSummary {
     pub tx_rate_hz: f64,
     /// How its last run ended, if it did.
     pub last_exit: Option<String>,
+    /// The last line it wrote to stderr, when its last run failed.
+    pub last_stderr: Option<String>,
 }
 
 /// One bolt in the summary.
@@ -85,6 +87,8 @@ pub struct Summary {
     pub bolt_latency: Percentiles,
     /// The bolts.
     pub bolts: Vec<BoltSummary>,
+    /// The run's log directory.
+    pub log_dir: Option<String>,
 }
 
 fn rate(v: &super::monitor::ProcView) -> (f64, f64) {
@@ -120,6 +124,7 @@ pub fn summary(procs: &[Supervised], mon: &Monitor, duration_s: f64, why: &str) 
                 rx_rate_hz: rx,
                 tx_rate_hz: tx,
                 last_exit: p.last_exit.as_ref().map(describe_exit),
+                last_stderr: None,
             }
         })
         .collect();
@@ -141,13 +146,14 @@ pub fn summary(procs: &[Supervised], mon: &Monitor, duration_s: f64, why: &str) 
     Summary {
         duration_s,
         stopped_because: why.to_string(),
-        failed: !matches!(why, "duration" | "signal"),
+        failed: !matches!(why, "duration" | "signal" | "quit"),
         processes,
         tip_estimates: mon.tip_estimates,
         tip_latency: mon.tip_latency(),
         tip_accuracy: mon.tip_accuracy,
         bolt_latency: mon.bolt_latency.percentiles(),
         bolts,
+        log_dir: None,
     }
 }
 
@@ -301,6 +307,9 @@ pub fn summary_text(s: &Summary) -> String {
                 .as_ref()
                 .map_or(String::new(), |e| format!(", last {e}"))
         );
+        if let Some(l) = &p.last_stderr {
+            let _ = writeln!(o, "    last stderr of {}: {l}", p.name);
+        }
     }
     let l = s.tip_latency;
     let _ = writeln!(
@@ -336,6 +345,9 @@ pub fn summary_text(s: &Summary) -> String {
                 .map_or(String::new(), |t| format!(" true {t:.1}")),
             b.transitions.join(" → ")
         );
+    }
+    if let Some(d) = &s.log_dir {
+        let _ = writeln!(o, "  logs: {d}");
     }
     o
 }

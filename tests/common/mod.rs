@@ -147,8 +147,16 @@ pub fn hubwatch(prefix: &str, args: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_hubwatch"));
     c.args(args)
         .env("HUBWATCH_PREFIX", prefix)
-        .env_remove("HUBWATCH_CONFIG");
+        .env("XDG_STATE_HOME", test_state_home())
+        .env_remove("HUBWATCH_CONFIG")
+        .env_remove("HUBWATCH_LOG_DIR");
     c
+}
+
+/// Where the `hubwatch up` runs of the tests keep their logs (`$XDG_STATE_HOME` of the tests),
+/// so a test run leaves nothing in the user's state directory; each test's prefix is its own.
+pub fn test_state_home() -> PathBuf {
+    std::env::temp_dir().join("hubwatch-test-state")
 }
 
 /// `hubwatch ARGS` under `prefix` as a child that is always stopped, its output captured.
