@@ -106,7 +106,7 @@ fn shell(p: &TestPrefix, args: &[&str]) -> String {
     )
 }
 
-fn bolt_line<'a>(screen: &'a str, id: u32) -> Option<&'a str> {
+fn bolt_line(screen: &str, id: u32) -> Option<&str> {
     let tag = format!("● {id:>3} ");
     screen.lines().find(|l| l.contains(&tag))
 }
