@@ -39,6 +39,7 @@ pub mod formats;
 pub mod impedance;
 pub mod kalman;
 pub mod latency;
+pub mod metrics;
 pub mod model;
 pub mod plot;
 pub mod services;

@@ -82,3 +82,40 @@ pub(crate) fn tool_node(cfg: &Config, tool: &str) -> anyhow::Result<transport::I
 
 /// Tools block on their input: they must not take a core from the set.
 pub(crate) const TOOL_WAIT: WaitMode = WaitMode::Block;
+
+/// A duration on the command line, in seconds: a plain number (`2.5`) or a human duration
+/// (`10s`, `5m`, `1h30m`, `250ms`).
+///
+/// # Errors
+/// Neither form, or not positive and finite; the message quotes the text.
+pub fn parse_duration_s(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let secs = match t.parse::<f64>() {
+        Ok(v) => v,
+        Err(_) => humantime::parse_duration(t)
+            .map_err(|e| format!("`{s}`: not a duration ({e}); give seconds or e.g. 10s, 5m, 1h"))?
+            .as_secs_f64(),
+    };
+    if !(secs > 0.0 && secs.is_finite()) {
+        return Err(format!("`{s}`: give a positive duration"));
+    }
+    Ok(secs)
+}
+
+#[cfg(test)]
+mod duration_tests {
+    use super::parse_duration_s;
+
+    #[test]
+    fn durations_read_as_seconds_or_with_units() {
+        assert_eq!(parse_duration_s("2.5"), Ok(2.5));
+        assert_eq!(parse_duration_s("10s"), Ok(10.0));
+        assert_eq!(parse_duration_s("5m"), Ok(300.0));
+        assert_eq!(parse_duration_s("1h30m"), Ok(5400.0));
+        assert_eq!(parse_duration_s("250ms"), Ok(0.25));
+        assert!(parse_duration_s("0").is_err());
+        assert!(parse_duration_s("-3").is_err());
+        let e = parse_duration_s("ten").unwrap_err();
+        assert!(e.contains("`ten`: not a duration"), "{e}");
+    }
+}

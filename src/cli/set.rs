@@ -9,13 +9,15 @@ use clap::Args;
 
 use super::common::SetArgs;
 use crate::dashboard::{self, top};
+use crate::metrics;
 use crate::supervise::{self, UpOptions, logdir};
 
 /// `hubwatch up`
 #[derive(Debug, Args)]
 pub struct UpArgs {
-    /// Stop after this many seconds (default: run until Ctrl-C, SIGTERM, SIGHUP or SIGQUIT).
-    #[arg(long)]
+    /// Stop after this long: seconds, or `90s`, `5m`, `1h` (default: run until Ctrl-C,
+    /// SIGTERM, SIGHUP or SIGQUIT).
+    #[arg(long, value_parser = super::common::parse_duration_s)]
     pub duration: Option<f64>,
     /// Do not start this process (an external publisher provides its services); repeatable.
     #[arg(long, value_name = "PROCESS")]
@@ -31,6 +33,13 @@ pub struct UpArgs {
     /// `$XDG_STATE_HOME/hubwatch`, or `~/.local/state/hubwatch`).
     #[arg(long, env = "HUBWATCH_LOG_DIR", value_name = "DIR")]
     pub log_dir: Option<PathBuf>,
+    /// Serve Prometheus/OpenMetrics text at http://ADDR/metrics (e.g. 127.0.0.1:9464).
+    #[arg(long, value_name = "ADDR")]
+    pub metrics: Option<std::net::SocketAddr>,
+    /// After the set stops, keep serving the final numbers (the summary's) this long, so a
+    /// last scrape gets them (e.g. `10s`).
+    #[arg(long, value_name = "DURATION", value_parser = super::common::parse_duration_s)]
+    pub metrics_linger: Option<f64>,
     #[command(flatten)]
     set: SetArgs,
 }
@@ -54,18 +63,38 @@ impl UpArgs {
             tty: !self.plain && std::io::stdout().is_terminal(),
             log_dir: self.log_dir.clone(),
         };
-        let summary = if opts.tty {
-            let setup = dashboard::Setup::from_config(&cfg);
-            match dashboard::Dashboard::open(&cfg.global.prefix, setup) {
-                Ok(mut d) => supervise::up_with(&cfg, &opts, &mut d, out)?,
-                Err(e) => {
-                    writeln!(out, "hubwatch up: no dashboard ({e}); plain text follows")?;
-                    supervise::up(&cfg, &opts, out)?
-                }
+        let setup = dashboard::Setup::from_config(&cfg);
+        let shared = metrics::Shared::default();
+        if let Some(addr) = self.metrics {
+            let bound = metrics::server::serve(addr, shared.clone())?;
+            writeln!(out, "hubwatch up: metrics at http://{bound}/metrics")?;
+        }
+        let mut plain = supervise::live::Plain::new(cfg.supervisor.status_period_s, false);
+        let mut dash = None;
+        if opts.tty {
+            match dashboard::Dashboard::open(&cfg.global.prefix, setup.clone()) {
+                Ok(d) => dash = Some(d),
+                Err(e) => writeln!(out, "hubwatch up: no dashboard ({e}); plain text follows")?,
             }
-        } else {
-            supervise::up(&cfg, &opts, out)?
+        }
+        let view: &mut dyn supervise::live::Live = match dash.as_mut() {
+            Some(d) => d,
+            None => &mut plain,
         };
+        let summary = if self.metrics.is_some() {
+            let mut metered = metrics::Metered::new(view, shared.clone(), setup);
+            supervise::up_with(&cfg, &opts, &mut metered, out)?
+        } else {
+            supervise::up_with(&cfg, &opts, view, out)?
+        };
+        drop(dash);
+        if self.metrics.is_some() {
+            shared.update(|s| s.apply_summary(&summary));
+            if let Some(l) = self.metrics_linger {
+                out.flush()?;
+                metrics::server::linger(l)?;
+            }
+        }
         if summary.failed {
             anyhow::bail!("the set stopped: {}", summary.stopped_because);
         }
@@ -107,6 +136,9 @@ pub struct TopArgs {
     /// Where the set's logs are (as `up --log-dir`).
     #[arg(long, env = "HUBWATCH_LOG_DIR", value_name = "DIR")]
     pub log_dir: Option<PathBuf>,
+    /// Serve Prometheus/OpenMetrics text at http://ADDR/metrics while it runs.
+    #[arg(long, value_name = "ADDR")]
+    pub metrics: Option<std::net::SocketAddr>,
     #[command(flatten)]
     set: SetArgs,
 }
@@ -140,12 +172,20 @@ impl TopArgs {
         if self.once.is_none() && !std::io::stdout().is_terminal() {
             anyhow::bail!("hubwatch top needs a terminal; use --once COLSxROWS for one text frame");
         }
-        let opts = top::TopOptions {
+        let mut opts = top::TopOptions {
             once: self.once,
             listen_s: self.seconds,
             log_dir: self.log_dir.clone(),
+            on_refresh: None,
         };
-        top::run(&cfg, &opts, out)
+        if let Some(addr) = self.metrics {
+            let shared = metrics::Shared::default();
+            metrics::server::serve(addr, shared.clone())?;
+            opts.on_refresh = Some(Box::new(move |m: &dashboard::model::Model| {
+                shared.set(metrics::Snapshot::from_panes(&m.procs, &m.bolts, &m.tip));
+            }));
+        }
+        top::run(&cfg, &mut opts, out)
     }
 }
 

@@ -270,6 +270,8 @@ mod tests {
             restarts: 5,
             rx_hz: 0.0,
             tx_hz: 0.0,
+            received: 0,
+            published: 0,
             drops: 0,
             invalid: 0,
             lat_kind: "sweep→st",

@@ -111,6 +111,10 @@ pub struct ProcRow {
     pub rx_hz: f64,
     /// Published per second.
     pub tx_hz: f64,
+    /// Received messages, over all its runs.
+    pub received: u64,
+    /// Published messages, over all its runs.
+    pub published: u64,
     /// Lost messages (seq gaps), over all its runs.
     pub drops: u64,
     /// Rejected messages, over all its runs.
@@ -155,6 +159,8 @@ fn row_from_view(name: &str, v: Option<&ProcView>, mon: &Monitor) -> ProcRow {
         restarts: v.map_or(0, |v| v.last.restarts),
         rx_hz: v.map_or(0.0, |v| v.rx_hz),
         tx_hz: v.map_or(0.0, |v| v.tx_hz),
+        received: totals.received,
+        published: totals.published,
         drops: totals.dropped,
         invalid: totals.invalid,
         lat_kind: latency_kind(role),

@@ -15,8 +15,11 @@ use crate::supervise::logdir::{self, Tail};
 use crate::supervise::monitor::Monitor;
 use crate::transport::{self, IoxNode, TransportError, create_node, service_exists};
 
+/// Called with the model at each refresh (the metrics snapshot).
+pub type OnRefresh = Box<dyn FnMut(&Model)>;
+
 /// Options of `hubwatch top`.
-#[derive(Debug, Clone, Default)]
+#[derive(Default)]
 pub struct TopOptions {
     /// Print one frame of this many columns × rows as text after listening `listen_s`, then
     /// stop (no terminal needed).
@@ -25,6 +28,8 @@ pub struct TopOptions {
     pub listen_s: f64,
     /// The base of the log directories (as `up --log-dir`).
     pub log_dir: Option<PathBuf>,
+    /// Called after each refresh of the panes.
+    pub on_refresh: Option<OnRefresh>,
 }
 
 const LOG_BACKLOG: usize = 200;
@@ -95,7 +100,7 @@ fn refresh(m: &mut Model, mon: &Monitor, cpu: &CpuMeter, setup: &Setup, t0: u64,
 ///
 /// # Errors
 /// No set runs with the prefix; the terminal cannot be used; transport failures.
-pub fn run(cfg: &Config, opts: &TopOptions, out: &mut dyn Write) -> anyhow::Result<()> {
+pub fn run(cfg: &Config, opts: &mut TopOptions, out: &mut dyn Write) -> anyhow::Result<()> {
     let prefix = &cfg.global.prefix;
     let node = create_node(prefix, &format!("top-{}", std::process::id()))?;
     let mut mon = attach(&node, prefix)?;
@@ -135,6 +140,9 @@ pub fn run(cfg: &Config, opts: &TopOptions, out: &mut dyn Write) -> anyhow::Resu
                 if s.due() {
                     if !m.paused {
                         refresh(&mut m, &mon, &cpu, &setup, t0, now);
+                        if let Some(f) = opts.on_refresh.as_mut() {
+                            f(&m);
+                        }
                     }
                     s.draw(&m)?;
                 }
