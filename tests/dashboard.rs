@@ -180,15 +180,13 @@ fn up_shows_bolt_4_going_red_survives_a_resize_and_q_leaves_a_clean_terminal() {
     t.keys("q");
     let (ok, screen) = t.wait(Duration::from_secs(20), |sc| sc.contains("HUBWATCH-EXIT="));
     assert!(ok, "up did not stop on q:\n{screen}");
-    assert!(
-        screen.contains("HUBWATCH-EXIT=0") && screen.contains("(quit)"),
-        "{screen}"
-    );
+    assert!(screen.contains("HUBWATCH-EXIT=0"), "{screen}");
     // The alternate screen is gone: no box drawing left, the summary printed plainly.
     assert!(!screen.contains('┌') && !screen.contains('●'), "{screen}");
-    assert!(screen.contains("stopped after"), "{screen}");
+    assert!(screen.contains("  logs: "), "{screen}");
     // The change is in the classifier's log file too.
     let sum = summary(&s);
+    assert_eq!(sum["stopped_because"], "quit", "{sum}");
     let dir = std::path::PathBuf::from(sum["log_dir"].as_str().expect("log_dir"));
     let log = std::fs::read_to_string(dir.join("classifier.log")).unwrap();
     assert!(

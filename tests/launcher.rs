@@ -97,7 +97,8 @@ fn attach(node: &hubwatch::transport::IoxNode, mon: &mut Option<Monitor>) -> boo
         .iter()
         .all(|n| hubwatch::transport::service_exists(node, n));
     if mon.is_none() && ready {
-        *mon = Monitor::attach(node).ok();
+        let cfg = hubwatch::config::Config::embedded().expect("the embedded config parses");
+        *mon = Monitor::attach(node, &cfg).ok();
     }
     if let Some(m) = mon.as_mut() {
         let _ = m.poll();
@@ -296,9 +297,11 @@ fn a_killed_publisher_makes_consumers_report_stale_then_recover() {
 fn a_stalled_classifier_never_blocks_the_publisher_and_counts_its_drops_exactly() {
     let _g = serial();
     let p = TestPrefix::new();
-    // Sweeps every 0.1 s per bolt: a 2 s stop overruns the 8-sweep buffer of every bolt.
+    // Sweeps every 0.1 s per bolt: a 2 s stop overruns the 8-sweep buffer of every bolt. The
+    // stop may last longer on a loaded machine; the hang limit is raised so that the launcher
+    // does not restart the stopped classifier (that is tested in launcher_faults.rs).
     let cfg = format!(
-        "{}\n[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n",
+        "{}\n[supervisor]\nhung_after_s = 600.0\n[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\n",
         FAST_SCENARIO.replace("sweep_period_s = 0.3", "sweep_period_s = 0.1")
     );
     let s = scratch(&p, &cfg);
@@ -634,7 +637,9 @@ fn record_and_hz_on_bolts_see_one_gap_free_stream_for_all_bolts() {
         .unwrap()
         .map(|m| {
             let m = m.unwrap();
-            let b: hubwatch::contract::BoltStatus = bytemuck::pod_read_unaligned(&m.data);
+            // A CDR message: the little-endian encapsulation header, then the wire bytes.
+            assert_eq!(m.data[..4], [0, 1, 0, 0], "CDR header");
+            let b: hubwatch::contract::BoltStatus = bytemuck::pod_read_unaligned(&m.data[4..]);
             (b.seq, b.bolt_id)
         })
         .collect();

@@ -117,7 +117,7 @@ fn the_metrics_parse_and_equal_the_summary() {
         )
         .unwrap_or(0.0)
             > 0.0
-            && sample(&live, "hubwatch_bolt_status", ("bolt", "4")) == Some(0.0)
+            && sample(&live, "hubwatch_bolt_status", ("bolt", "4")) == Some(1.0)
     });
     assert!(moving, "no live estimator counts / green bolt 4: {live:?}");
     for name in [
@@ -161,11 +161,14 @@ fn the_metrics_parse_and_equal_the_summary() {
         });
         let bolts = summary["bolts"].as_array().unwrap().iter().all(|b| {
             let id = b["bolt_id"].to_string();
+            // The wire codes of docs/contract.md; -1 stale, 0 no data.
             let code = match b["status"].as_str().unwrap() {
-                "green" => 0.0,
-                "yellow" => 1.0,
-                "red" => 2.0,
-                _ => 3.0,
+                "green" => 1.0,
+                "yellow" => 2.0,
+                "red" => 3.0,
+                "invalid" => 4.0,
+                "stale" => -1.0,
+                _ => 0.0,
             };
             sample(samples, "hubwatch_bolt_status", ("bolt", &id)) == Some(code)
                 && sample(samples, "hubwatch_bolt_torque_ftlb", ("bolt", &id))

@@ -165,6 +165,16 @@ pub fn markdown(sizing: Sizing) -> String {
     }
     o.push_str("\n## Sequence numbers\n\n");
     o.push_str(&super::seq::rule_markdown());
+    o.push_str("\n## Bolt status codes\n\n");
+    o.push_str(
+        "`BoltStatus::status` (`hubwatch.BoltStatus.v2`; v1 used 0 for green). A view shows a \
+         bolt as `no data` before its first status and `stale` once its latest is older than \
+         4 × `[stream] sweep_period_s` (at least `[stream] stale_after_s`), never its last light.\n\n\
+         | code | name | meaning |\n|---|---|---|\n",
+    );
+    for (code, name, meaning) in super::bolt_status::TABLE {
+        let _ = writeln!(o, "| {code} | `{name}` | {meaning} |");
+    }
     o.push_str("\n## Byte layouts\n");
     for l in layouts() {
         let _ = writeln!(o, "\n### `{}`\n", l.rust_name);
@@ -173,5 +183,19 @@ pub fn markdown(sizing: Sizing) -> String {
             let _ = writeln!(o, "| {} | `{}` | `{}` |", f.offset, f.name, f.ty);
         }
     }
+    o.push_str(
+        "\n## As CDR: ros2msg and IDL\n\n\
+         The same bytes are plain little-endian CDR (XCDR1) after the 4-byte encapsulation \
+         header `00 01 00 00`: every field sits at a multiple of its size from the start of the \
+         struct, which is CDR's alignment rule. A sweep in CDR is its `SweepHeader`, a `uint32` \
+         point count, 4 bytes of padding (when there are points), then the points. Field names \
+         lose a leading `_` (`_reserved` → `reserved`), which ROS 2 forbids. `hubwatch record` \
+         writes these schemas into every MCAP channel, and `hubwatch foxglove` advertises them.\n\n\
+         `hubwatch contract --ros2msg`:\n\n```\n",
+    );
+    o.push_str(&super::schema::ros2msg_all());
+    o.push_str("```\n\n`hubwatch contract --idl`:\n\n```idl\n");
+    o.push_str(&super::schema::idl_all());
+    o.push_str("```\n");
     o
 }

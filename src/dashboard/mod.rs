@@ -33,17 +33,14 @@ pub const TIP_WINDOW_S: f64 = 10.0;
 pub struct Setup {
     /// The bolts to show (shown as "no data" until they report).
     pub bolt_ids: Vec<u32>,
-    /// A bolt status older than this is stale, ns.
-    pub stale_after_ns: u64,
 }
 
 impl Setup {
-    /// From the configuration: the hub's bolts; stale after three sweep periods (at least 1 s).
+    /// From the configuration: the hub's bolts (their staleness window is the monitor's,
+    /// `supervise::fresh`).
     pub fn from_config(cfg: &Config) -> Self {
-        let stale_s = (3.0 * cfg.stream.sweep_period_s).max(1.0);
         Setup {
             bolt_ids: cfg.hub.bolt_ids.clone(),
-            stale_after_ns: (stale_s * 1e9) as u64,
         }
     }
 }
@@ -214,12 +211,7 @@ impl Live for Dashboard {
             m.uptime_s = t.uptime_s;
             m.procs = model::rows_from_launcher(t.procs, t.mon, t.cpu, t.now_ns);
             m.tip = model::tip_pane(t.mon, TIP_WINDOW_S, t.now_ns);
-            m.bolts = model::bolt_rows(
-                t.mon,
-                &self.setup.bolt_ids,
-                self.setup.stale_after_ns,
-                t.now_ns,
-            );
+            m.bolts = model::bolt_rows(t.mon, &self.setup.bolt_ids, t.now_ns);
         }
         self.screen.draw(&self.model)?;
         Ok(Control::Continue)
@@ -249,8 +241,10 @@ mod tests {
                 ..Default::default()
             },
             readings: 9,
+            seen_ns: Some(now - 200_000_000),
             ..Default::default()
         };
+        mon.fresh.bolt_stale_ns = 1_000_000_000;
         mon.bolts_view.insert(4, v);
         for k in 0..1000u64 {
             mon.tip_trace.push(
@@ -261,7 +255,7 @@ mod tests {
             );
         }
         let mut m = Model::new("hubwatch up · prefix x_");
-        m.bolts = bolt_rows(&mon, &[1, 4], 1_000_000_000, now);
+        m.bolts = bolt_rows(&mon, &[1, 4], now);
         m.tip = tip_pane(&mon, 10.0, now);
         m.procs = vec![ProcRow {
             name: "classifier".into(),

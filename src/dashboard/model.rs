@@ -5,9 +5,10 @@
 
 use std::collections::VecDeque;
 
-use crate::contract::{BoltStatus, Role, STATS_FLAG_STALE, bolt_status};
+use crate::contract::{Role, STATS_FLAG_STALE, bolt_status};
 use crate::supervise::child::{State, Supervised};
 use crate::supervise::cpu::CpuMeter;
+use crate::supervise::fresh::Shown;
 use crate::supervise::monitor::{BoltView, Monitor, ProcView};
 use crate::supervise::view::SILENT_AFTER_NS;
 
@@ -29,15 +30,6 @@ pub enum Light {
 }
 
 impl Light {
-    /// The light of a bolt whose latest status is `last` (aged `age_ns`), given the window.
-    pub fn of(last: Option<&BoltStatus>, age_ns: u64, stale_after_ns: u64) -> Light {
-        match last {
-            None => Light::NoData,
-            Some(_) if age_ns > stale_after_ns => Light::Stale,
-            Some(b) => Self::of_status(b.status),
-        }
-    }
-
     /// The light of a status code (unknown codes: no data).
     pub fn of_status(status: u32) -> Light {
         match status {
@@ -226,8 +218,18 @@ pub struct BoltRow {
     pub history: Vec<(f64, Light)>,
 }
 
-/// The bolt rows: every configured bolt (and any other that reports), in id order.
-pub fn bolt_rows(mon: &Monitor, ids: &[u32], stale_after_ns: u64, now_ns: u64) -> Vec<BoltRow> {
+/// The light of what a view shows (`supervise::fresh`): an unknown code reads as no data.
+pub fn light_of_shown(s: Shown) -> Light {
+    match s {
+        Shown::NoData => Light::NoData,
+        Shown::Stale => Light::Stale,
+        Shown::Current(c) => Light::of_status(c),
+    }
+}
+
+/// The bolt rows: every configured bolt (and any other that reports), in id order, judged
+/// with the monitor's staleness window.
+pub fn bolt_rows(mon: &Monitor, ids: &[u32], now_ns: u64) -> Vec<BoltRow> {
     let mut all: Vec<u32> = ids.to_vec();
     all.extend(mon.bolts_view.keys().filter(|k| !ids.contains(k)));
     all.sort_unstable();
@@ -236,12 +238,12 @@ pub fn bolt_rows(mon: &Monitor, ids: &[u32], stale_after_ns: u64, now_ns: u64) -
     all.into_iter()
         .map(|id| {
             let v = mon.bolts_view.get(&id).unwrap_or(&none);
-            let last = (v.readings > 0).then_some(&v.last);
-            let age = last.map(|b| now_ns.saturating_sub(b.t_est_ns));
+            let last = v.seen_ns.map(|_| &v.last);
+            let age = v.seen_ns.map(|t| now_ns.saturating_sub(t));
             let ago = |t: u64| now_ns.saturating_sub(t) as f64 * 1e-9;
             BoltRow {
                 id,
-                light: Light::of(last, age.unwrap_or(0), stale_after_ns),
+                light: light_of_shown(v.shown(now_ns, &mon.fresh)),
                 torque: last.map_or((f64::NAN, f64::NAN, f64::NAN), |b| {
                     (b.torque_ftlb, b.torque_lo_ftlb, b.torque_hi_ftlb)
                 }),

@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::config::ProcessConfig;
+use crate::contract::BoltStatus;
 use std::os::unix::process::ExitStatusExt;
 
 const S: u64 = 1_000_000_000;
@@ -20,12 +21,12 @@ fn status(id: u32, code: u32, t_est_ns: u64) -> BoltStatus {
 
 #[test]
 fn a_light_is_green_only_with_a_fresh_valid_green_status() {
-    let g = status(1, bolt_status::GREEN, 0);
-    assert_eq!(Light::of(None, 0, S), Light::NoData);
-    assert_eq!(Light::of(Some(&g), S / 2, S), Light::Green);
-    assert_eq!(Light::of(Some(&g), S + 1, S), Light::Stale);
-    let bad = status(1, bolt_status::INVALID, 0);
-    assert_eq!(Light::of(Some(&bad), 0, S), Light::Invalid);
+    let judge = |seen, code, now| light_of_shown(Shown::judge(seen, code, now, S));
+    assert_eq!(judge(None, bolt_status::GREEN, 0), Light::NoData);
+    assert_eq!(judge(Some(0), bolt_status::GREEN, S / 2), Light::Green);
+    assert_eq!(judge(Some(0), bolt_status::GREEN, S + 1), Light::Stale);
+    assert_eq!(judge(Some(0), bolt_status::INVALID, 0), Light::Invalid);
+    assert_eq!(judge(Some(0), bolt_status::UNKNOWN, 0), Light::NoData);
     assert_eq!(Light::of_status(77), Light::NoData);
     for l in [Light::NoData, Light::Stale, Light::Invalid, Light::Red] {
         assert!(!l.cue().contains("GREEN"), "{l:?}");
@@ -37,10 +38,12 @@ fn a_light_is_green_only_with_a_fresh_valid_green_status() {
 #[test]
 fn bolt_rows_show_every_configured_bolt_with_its_history() {
     let mut m = Monitor::empty();
+    m.fresh.bolt_stale_ns = 5 * S;
     let now = 100 * S;
     let mut v4 = BoltView {
         last: status(4, bolt_status::RED, now - 3 * S),
         readings: 12,
+        seen_ns: Some(now - 3 * S),
         ..Default::default()
     };
     v4.changes.extend([
@@ -51,10 +54,11 @@ fn bolt_rows_show_every_configured_bolt_with_its_history() {
     let v6 = BoltView {
         last: status(6, bolt_status::GREEN, now - 10 * S),
         readings: 3,
+        seen_ns: Some(now - 10 * S),
         ..Default::default()
     };
     m.bolts_view.insert(6, v6);
-    let rows = bolt_rows(&m, &[4, 6, 9], 5 * S, now);
+    let rows = bolt_rows(&m, &[4, 6, 9], now);
     assert_eq!(rows.iter().map(|r| r.id).collect::<Vec<_>>(), [4, 6, 9]);
     assert_eq!(rows[0].light, Light::Red);
     assert_eq!(rows[0].history, [(20.0, Light::Green), (3.0, Light::Red)]);

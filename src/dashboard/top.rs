@@ -70,7 +70,8 @@ fn open_logs(cfg: &Config, opts: &TopOptions, m: &mut Model) -> Option<Tail> {
 
 /// Attaches once `hubwatch/stats`, `/tip` and `/bolts` exist (or whatever exists after a few
 /// tries).
-fn attach(node: &IoxNode, prefix: &str) -> anyhow::Result<Monitor> {
+fn attach(node: &IoxNode, cfg: &Config) -> anyhow::Result<Monitor> {
+    let prefix = &cfg.global.prefix;
     for _ in 0..50 {
         let all = ["hubwatch/stats", "hubwatch/tip", "hubwatch/bolts"]
             .iter()
@@ -80,7 +81,7 @@ fn attach(node: &IoxNode, prefix: &str) -> anyhow::Result<Monitor> {
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    match Monitor::attach(node) {
+    match Monitor::attach(node, cfg) {
         Ok(m) => Ok(m),
         Err(TransportError::NotFound { .. }) => {
             anyhow::bail!("no hubwatch set is running with prefix {prefix}")
@@ -93,7 +94,7 @@ fn refresh(m: &mut Model, mon: &Monitor, cpu: &CpuMeter, setup: &Setup, t0: u64,
     m.uptime_s = (now - t0) as f64 * 1e-9;
     m.procs = model::rows_from_heartbeats(mon, cpu, now);
     m.tip = model::tip_pane(mon, TIP_WINDOW_S, now);
-    m.bolts = model::bolt_rows(mon, &setup.bolt_ids, setup.stale_after_ns, now);
+    m.bolts = model::bolt_rows(mon, &setup.bolt_ids, now);
 }
 
 /// Runs `hubwatch top` until q (or a signal); with `once`, prints one frame instead.
@@ -103,7 +104,7 @@ fn refresh(m: &mut Model, mon: &Monitor, cpu: &CpuMeter, setup: &Setup, t0: u64,
 pub fn run(cfg: &Config, opts: &mut TopOptions, out: &mut dyn Write) -> anyhow::Result<()> {
     let prefix = &cfg.global.prefix;
     let node = create_node(prefix, &format!("top-{}", std::process::id()))?;
-    let mut mon = attach(&node, prefix)?;
+    let mut mon = attach(&node, cfg)?;
     let setup = Setup::from_config(cfg);
     let mut m = Model::new(&format!("hubwatch top · prefix {prefix} · watching"));
     let mut tail = open_logs(cfg, opts, &mut m);

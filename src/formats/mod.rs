@@ -4,7 +4,10 @@
 //!
 //! One file per format; each area's engineer adds a `pub mod` line here.
 
+pub mod cdr;
 pub mod launch;
 pub mod mcap;
+#[cfg(test)]
+pub mod props;
 pub mod sweep_csv;
 pub mod tip_csv;

@@ -71,17 +71,33 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> TipCsvError + '_ {
     }
 }
 
-/// The comment line that opens a truth CSV: what generated it, from which parameters.
+/// The comment line that opens a truth CSV: what generated it, from which parameters (truth
+/// mesh, mismatch, force hold and oversampling included, so a run can be repeated).
 #[must_use]
 pub fn truth_comment(config: &TipSimConfig, rec: &TruthRecord) -> String {
+    let m = &config.mismatch;
+    let elements = config
+        .truth_elements
+        .map_or_else(|| "preset".to_string(), |n| n.to_string());
     format!(
-        "# hubwatch simulate tip: preset={} excitation={} rate_hz={} seed={} channel={} sigma_v_mps2={:e}",
+        "# hubwatch simulate tip: preset={} excitation={} rate_hz={} seed={} channel={} sigma_v_mps2={:e} \
+         truth_elements={elements} mismatch_e_pct={} mismatch_mass_pct={} mismatch_damping_pct={} \
+         mismatch_accel_pos_pct={} hold={} oversample={}",
         config.preset,
         config.excitation,
         config.rate_hz,
         config.seed,
         config.channel,
-        rec.sigma_v_mps2
+        rec.sigma_v_mps2,
+        m.e_pct,
+        m.mass_pct,
+        m.damping_pct,
+        m.accel_pos_pct,
+        match config.hold {
+            crate::sim::tip::Hold::Zoh => "zoh",
+            crate::sim::tip::Hold::Foh => "foh",
+        },
+        config.oversample
     )
 }
 
@@ -119,12 +135,41 @@ pub fn write_truth_csv(
     body().map_err(io(path))
 }
 
+/// The columns replay and `estimate` read from a tip CSV, with the line of each sample.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AccelCsv {
+    /// `accel_mps2`, one per data line.
+    pub accel: Vec<f64>,
+    /// `t_s`, when the file has the column.
+    pub times: Option<Vec<f64>>,
+    /// The 1-based line of each sample, for errors.
+    pub lines: Vec<usize>,
+}
+
 /// Reads the `accel_mps2` column (and `t_s` if present) of a tip CSV.
 ///
 /// # Errors
 /// [`TipCsvError`] naming the file, and the line for a malformed one.
 pub fn read_accel_csv(path: &Path) -> Result<(Vec<f64>, Option<Vec<f64>>), TipCsvError> {
+    let c = read_accel_csv_lines(path)?;
+    Ok((c.accel, c.times))
+}
+
+/// Reads a tip CSV keeping each sample's line (see [`parse_accel_csv`]).
+///
+/// # Errors
+/// [`TipCsvError`] naming the file, and the line for a malformed one.
+pub fn read_accel_csv_lines(path: &Path) -> Result<AccelCsv, TipCsvError> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
+    parse_accel_csv(path, &text)
+}
+
+/// Parses tip CSV `text` (read from `path`, which names it in errors). Memory is bounded by
+/// the text: one value (two with `t_s`) and one line number per line.
+///
+/// # Errors
+/// [`TipCsvError`] naming the file, and the line for a malformed one.
+pub fn parse_accel_csv(path: &Path, text: &str) -> Result<AccelCsv, TipCsvError> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -144,6 +189,7 @@ pub fn read_accel_csv(path: &Path) -> Result<(Vec<f64>, Option<Vec<f64>>), TipCs
     let col_t = names.iter().position(|n| *n == "t_s");
     let mut accel = Vec::new();
     let mut times = Vec::new();
+    let mut at = Vec::new();
     for (i, line) in lines {
         // No per-line allocation: walk the fields once, parse only the columns we need.
         let (mut n_fields, mut a, mut t) = (0usize, None, None);
@@ -173,11 +219,16 @@ pub fn read_accel_csv(path: &Path) -> Result<(Vec<f64>, Option<Vec<f64>>), TipCs
             });
         }
         accel.push(a.unwrap_or(f64::NAN));
+        at.push(i + 1);
         if let Some(v) = t {
             times.push(v);
         }
     }
-    Ok((accel, col_t.map(|_| times)))
+    Ok(AccelCsv {
+        accel,
+        times: col_t.map(|_| times),
+        lines: at,
+    })
 }
 
 /// One row of an estimate CSV.
@@ -251,6 +302,43 @@ fn itoa(mut v: u32, buf: &mut [u8; 10]) -> &str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_truth_comment_records_mesh_mismatch_hold_and_oversampling() {
+        let config = TipSimConfig {
+            truth_elements: Some(20),
+            mismatch: crate::model::Mismatch {
+                e_pct: 1.0,
+                mass_pct: -2.0,
+                ..Default::default()
+            },
+            hold: crate::sim::tip::Hold::Foh,
+            oversample: 10,
+            ..TipSimConfig::default()
+        };
+        let rec = TruthRecord {
+            sigma_v_mps2: 0.5,
+            ..Default::default()
+        };
+        let line = truth_comment(&config, &rec);
+        for part in [
+            "truth_elements=20",
+            "mismatch_e_pct=1 ",
+            "mismatch_mass_pct=-2 ",
+            "mismatch_damping_pct=0 ",
+            "mismatch_accel_pos_pct=0 ",
+            "hold=foh",
+            "oversample=10",
+            "sigma_v_mps2=5e-1",
+        ] {
+            assert!(line.contains(part), "{part:?} not in {line}");
+        }
+        let plain = truth_comment(&TipSimConfig::default(), &rec);
+        assert!(
+            plain.contains("truth_elements=preset") && plain.contains("hold=zoh"),
+            "{plain}"
+        );
+    }
 
     fn temp(name: &str) -> PathBuf {
         std::env::temp_dir().join(format!("hubwatch-tipcsv-{}-{name}", std::process::id()))

@@ -49,7 +49,8 @@ pub struct ProcMetrics {
 pub struct BoltMetrics {
     /// Bolt id.
     pub id: u32,
-    /// 0 green, 1 yellow, 2 red, 3 invalid, -1 no data, -2 stale.
+    /// The wire code (`bolt_status`: 0 unknown / no data, 1 green, 2 yellow, 3 red,
+    /// 4 invalid), or -1 when the last status is stale.
     pub status: i64,
     /// Torque estimate, ft·lbf (NaN without data).
     pub torque_ftlb: f64,
@@ -72,15 +73,27 @@ pub struct Snapshot {
     pub tip_latency_s: (f64, f64),
 }
 
-/// A bolt light as a number.
+/// A bolt light as a number: the wire code, -1 for stale.
 pub fn status_code(l: Light) -> i64 {
-    match l {
-        Light::Green => 0,
-        Light::Yellow => 1,
-        Light::Red => 2,
-        Light::Invalid => 3,
-        Light::NoData => -1,
-        Light::Stale => -2,
+    use crate::contract::bolt_status as b;
+    i64::from(match l {
+        Light::Green => b::GREEN,
+        Light::Yellow => b::YELLOW,
+        Light::Red => b::RED,
+        Light::Invalid => b::INVALID,
+        Light::NoData => b::UNKNOWN,
+        Light::Stale => return -1,
+    })
+}
+
+/// The number of a status name as the summary writes it (`green`, `stale`, `no data`, …).
+pub fn status_code_of_name(name: &str) -> i64 {
+    match name {
+        "stale" => -1,
+        _ => crate::contract::bolt_status::TABLE
+            .iter()
+            .find(|(_, n, _)| *n == name)
+            .map_or(0, |(c, _, _)| i64::from(*c)),
     }
 }
 
@@ -140,13 +153,7 @@ impl Snapshot {
         for b in &s.bolts {
             if let Some(m) = self.bolts.iter_mut().find(|m| m.id == b.bolt_id) {
                 m.torque_ftlb = b.torque_ftlb;
-                m.status = match b.status {
-                    "green" => 0,
-                    "yellow" => 1,
-                    "red" => 2,
-                    "invalid" => 3,
-                    _ => m.status,
-                };
+                m.status = status_code_of_name(b.status);
             }
         }
         self.tip_estimates = s.tip_estimates;
@@ -294,7 +301,7 @@ impl Collector for Shared {
         family(
             &mut e,
             "bolt_status",
-            "0 green, 1 yellow, 2 red, 3 invalid, -1 no data, -2 stale",
+            "Wire status code: 0 unknown/no data, 1 green, 2 yellow, 3 red, 4 invalid; -1 stale",
             bolts(|b| b.status as f64),
         )?;
         family(
@@ -386,12 +393,7 @@ impl crate::supervise::live::Live for Metered<'_> {
         if t.now_ns >= self.next_ns {
             self.next_ns = t.now_ns + REFRESH_NS;
             let procs = model::rows_from_launcher(t.procs, t.mon, t.cpu, t.now_ns);
-            let bolts = model::bolt_rows(
-                t.mon,
-                &self.setup.bolt_ids,
-                self.setup.stale_after_ns,
-                t.now_ns,
-            );
+            let bolts = model::bolt_rows(t.mon, &self.setup.bolt_ids, t.now_ns);
             let tip = model::tip_pane(t.mon, crate::dashboard::TIP_WINDOW_S, t.now_ns);
             self.shared.set(Snapshot::from_panes(&procs, &bolts, &tip));
         }

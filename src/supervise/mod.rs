@@ -13,6 +13,7 @@
 
 pub mod child;
 pub mod cpu;
+pub mod fresh;
 pub mod ladder;
 pub mod live;
 pub mod logdir;
@@ -227,6 +228,8 @@ fn supervise(
     signals::install()?;
     let mut mon = Monitor::open(&node, cfg)?;
     let r = run(cfg, opts, &node, &mut mon, procs, config_path, sd, io);
+    // Bolts and tip are judged as of now, before the shutdown ladder stops their sources.
+    let judged_at = now_ns();
     sd.stopping(r.as_ref().map_or("error", |(why, _)| why.as_str()));
     if let Ok((why, _)) = &r
         && why != STOPPED_BY_SIGNAL
@@ -242,6 +245,7 @@ fn supervise(
         &mon,
         (now_ns() - t0) as f64 * 1e-9,
         &why,
+        judged_at,
     ))
 }
 
