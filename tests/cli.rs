@@ -104,3 +104,35 @@ fn missing_file_is_named() {
     let (ok, _, err) = run(&["config", "check", "/nonexistent/hubwatch.toml"]);
     assert!(!ok && err.contains("/nonexistent/hubwatch.toml"), "{err}");
 }
+
+/// Shell completions (clap_complete) and the man page (clap_mangen) name the subcommands.
+#[test]
+fn completions_and_the_man_page_cover_the_subcommands() {
+    for shell in ["bash", "zsh", "fish"] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_hubwatch"))
+            .args(["completions", shell])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{shell}");
+        for sub in ["up", "top", "logs", "status"] {
+            assert!(text.contains(sub), "{shell} completion lacks {sub}");
+        }
+    }
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hubwatch"))
+        .arg("man")
+        .output()
+        .unwrap();
+    let man = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && man.contains(".TH hubwatch"), "{man}");
+    assert!(man.contains("hubwatch\\-top"), "{man}");
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_hubwatch"))
+        .args(["up", "--duration", "ten"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        !bad.status.success() && err.contains("`ten`: not a duration"),
+        "{err}"
+    );
+}

@@ -77,6 +77,18 @@ pub enum Command {
     Eval(EvalCommand),
     /// Latency benchmarks with raw iceoryx2, Unix-socket and thread baselines in the same run.
     Bench(bench::BenchArgs),
+    /// Print a shell completion script: `hubwatch completions bash > /etc/bash_completion.d/hubwatch`.
+    Completions(CompletionsArgs),
+    /// Print the man page (roff): `hubwatch man | man -l -`.
+    Man,
+}
+
+/// `hubwatch completions SHELL`
+#[derive(Debug, clap::Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 /// `hubwatch simulate …`
@@ -125,5 +137,15 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Eval(EvalCommand::Tip(a)) => a.run(out),
         Command::Eval(EvalCommand::Bolts(a)) => a.run(out),
         Command::Bench(a) => a.run(out),
+        Command::Completions(a) => {
+            use clap::CommandFactory;
+            clap_complete::generate(a.shell, &mut Cli::command(), "hubwatch", out);
+            Ok(())
+        }
+        Command::Man => {
+            use clap::CommandFactory;
+            clap_mangen::Man::new(Cli::command()).render(out)?;
+            Ok(())
+        }
     }
 }
