@@ -11,7 +11,7 @@ use crate::kalman::metrics::{
     peak_error_pct,
 };
 use crate::kalman::{FilterKind, FilterModel, KalmanError, TipFilterConfig, build_from_model};
-use crate::model::{Mismatch, Preset};
+use crate::model::{InputHold, Mismatch, Preset};
 
 /// Errors of an evaluation case.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -57,6 +57,8 @@ pub struct Case {
     pub hp_cutoff_hz: Option<f64>,
     /// Chirp start and end (and random-force band edge), Hz.
     pub band_hz: (f64, f64),
+    /// The filter model's input hold.
+    pub input_hold: InputHold,
 }
 
 impl Case {
@@ -82,6 +84,7 @@ impl Case {
             hold: Hold::Foh,
             hp_cutoff_hz: None,
             band_hz: (0.5, 50.0),
+            input_hold: InputHold::default(),
         }
     }
 
@@ -122,6 +125,7 @@ impl Case {
             rate_hz: self.rate_hz,
             sigma_v_mps2: sigma_v_mps2.max(1e-9),
             hp_cutoff_hz: self.hp_cutoff_hz,
+            input_hold: self.input_hold,
             ..TipFilterConfig::default()
         }
     }
@@ -141,6 +145,10 @@ pub struct CaseResult {
     /// Share of samples with |raw error| ≤ 2σ (the filter's own σ), %, over the trimmed
     /// record.
     pub coverage_pct: f64,
+    /// Mean normalised innovation squared e²/(CP⁻Cᵀ + R) over the trimmed record (1 for a
+    /// consistent filter; `None` for GDM, whose input estimate absorbs the innovation, and
+    /// before a filter run).
+    pub nis: Option<f64>,
     /// Raw scores.
     pub raw: Scores,
     /// The high-pass cut-off used, Hz.
@@ -170,6 +178,25 @@ pub struct Prepared {
     pub filter_config: TipFilterConfig,
     /// The filter's design model.
     pub model: FilterModel,
+}
+
+impl Prepared {
+    /// The same truth with the filter model redesigned for another input hold.
+    ///
+    /// # Errors
+    /// Model failures.
+    pub fn with_hold(&self, hold: InputHold) -> Result<Prepared, EvalError> {
+        let filter_config = TipFilterConfig {
+            input_hold: hold,
+            ..self.filter_config.clone()
+        };
+        let model = FilterModel::new(&filter_config)?;
+        Ok(Prepared {
+            truth: self.truth.clone(),
+            filter_config,
+            model,
+        })
+    }
 }
 
 /// Simulates the truth and designs the filter model of a case.
@@ -230,6 +257,7 @@ pub fn score(p: &Prepared, estimate_m: Vec<f64>, sigma_m: &[f64]) -> Result<Case
         },
         trim,
         events,
+        nis: None,
         coverage_pct: coverage_2sigma_pct(&truth[lo..hi], &estimate_m[lo..hi], &sigma_m[lo..hi]),
         raw: Scores {
             peak_pct: peak_error_pct(truth, &estimate_m),
@@ -275,14 +303,24 @@ pub fn run_prepared(
     let mut filter = build_from_model(&fc, &p.model)?;
     let mut est = Vec::with_capacity(p.truth.accel_mps2.len());
     let mut sigma = Vec::with_capacity(p.truth.accel_mps2.len());
+    let mut nis = Vec::with_capacity(p.truth.accel_mps2.len());
     let start = clock_ns();
     for &y in &p.truth.accel_mps2 {
         let e = filter.step(y)?;
         est.push(e.deflection_m);
         sigma.push(e.sigma_m);
+        nis.push(if e.innovation_var > 0.0 {
+            e.innovation_mps2 * e.innovation_mps2 / e.innovation_var
+        } else {
+            f64::NAN
+        });
     }
     let ns = clock_ns().saturating_sub(start) as f64 / p.truth.accel_mps2.len().max(1) as f64;
-    Ok((score(p, est, &sigma)?, ns))
+    let mut result = score(p, est, &sigma)?;
+    let (lo, hi) = (result.trim, nis.len() - result.trim);
+    let mean = nis[lo..hi].iter().sum::<f64>() / (hi - lo).max(1) as f64;
+    result.nis = mean.is_finite().then_some(mean);
+    Ok((result, ns))
 }
 
 /// A filter as evaluated: the family plus its drift-control setting.
