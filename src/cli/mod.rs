@@ -5,7 +5,7 @@
 //!
 //! One file per area: [`tip`] (model, simulate tip, estimate, eval tip), [`bolts`] (simulate
 //! bolts, calibrate, classify, eval bolts), [`ipc`] (contract, config, echo, hz, clean),
-//! [`hardware`] (check-source, record, replay), [`publish`] (pub), [`set`] (up, status),
+//! [`hardware`] (check-source, record, replay), [`publish`] (pub), [`set`] (up, status, top, logs),
 //! [`bench`], [`fleet`]; [`common`] holds what several share (which set, a tool's node).
 
 use std::io::Write;
@@ -38,6 +38,10 @@ pub enum Command {
     Up(set::UpArgs),
     /// Show a running set's processes, from their heartbeats.
     Status(set::StatusArgs),
+    /// The live dashboard of a running set (from another terminal).
+    Top(set::TopArgs),
+    /// Print (or follow) the log files of a run: every process's output, timestamped.
+    Logs(set::LogsArgs),
     /// Print the message contract: services, type names, sizes, alignments, QoS.
     Contract(ipc::ContractArgs),
     /// Show or check the configuration.
@@ -77,6 +81,18 @@ pub enum Command {
     /// The wind farm on Zenoh: router, status, watch, raw query, simulation.
     #[command(subcommand)]
     Fleet(fleet::FleetCommand),
+    /// Print a shell completion script: `hubwatch completions bash > /etc/bash_completion.d/hubwatch`.
+    Completions(CompletionsArgs),
+    /// Print the man page (roff): `hubwatch man | man -l -`.
+    Man,
+}
+
+/// `hubwatch completions SHELL`
+#[derive(Debug, clap::Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 /// `hubwatch simulate …`
@@ -105,6 +121,8 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
     match &cli.command {
         Command::Up(a) => a.run(out),
         Command::Status(a) => a.run(out),
+        Command::Top(a) => a.run(out),
+        Command::Logs(a) => a.run(out),
         Command::Contract(a) => a.run(out),
         Command::Config(c) => c.run(out),
         Command::Echo(a) => a.run(out),
@@ -124,5 +142,15 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Eval(EvalCommand::Bolts(a)) => a.run(out),
         Command::Bench(a) => a.run(out),
         Command::Fleet(c) => c.run(out),
+        Command::Completions(a) => {
+            use clap::CommandFactory;
+            clap_complete::generate(a.shell, &mut Cli::command(), "hubwatch", out);
+            Ok(())
+        }
+        Command::Man => {
+            use clap::CommandFactory;
+            clap_mangen::Man::new(Cli::command()).render(out)?;
+            Ok(())
+        }
     }
 }

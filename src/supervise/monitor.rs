@@ -15,6 +15,7 @@ use crate::latency::{LatencyHistogram, Percentiles};
 use crate::transport::{IoxNode, Subscriber, TransportError};
 
 use super::fresh::{Freshness, Shown, seen_at};
+use super::trace::TipTrace;
 
 /// The latest heartbeat of one process, with rates from the two latest heartbeats.
 #[derive(Debug, Clone, Copy, Default)]
@@ -85,6 +86,10 @@ pub struct BoltView {
     pub true_torque_ftlb: Option<f64>,
     /// Status messages received.
     pub readings: u64,
+    /// The latest light changes: (status time `t_est_ns`, status), oldest first, at most
+    /// [`CHANGES_KEPT`].
+    #[serde(skip)]
+    pub changes: std::collections::VecDeque<(u64, u32)>,
     /// When the latest status's sweep was taken (`fresh::seen_at`), CLOCK_MONOTONIC ns;
     /// `None` before the first status.
     #[serde(skip)]
@@ -97,6 +102,9 @@ impl BoltView {
         Shown::judge(self.seen_ns, self.last.status, now_ns, f.bolt_stale_ns)
     }
 }
+
+/// Light changes kept per bolt for the live views.
+pub const CHANGES_KEPT: usize = 16;
 
 /// Running error of the tip estimate against truth (raw deflection, matched by `seq`).
 #[derive(Debug, Clone, Copy, Default, Serialize)]
@@ -172,6 +180,8 @@ pub struct Monitor {
     pub fresh: Freshness,
     /// Per bolt.
     pub bolts_view: BTreeMap<u32, BoltView>,
+    /// The recent tip signal for the live views.
+    pub tip_trace: TipTrace,
 }
 
 impl Monitor {
@@ -218,7 +228,8 @@ impl Monitor {
         })
     }
 
-    fn empty() -> Monitor {
+    /// A monitor with no subscriptions (its state is filled by hand: tests, replays).
+    pub fn empty() -> Monitor {
         Monitor {
             stats: None,
             tip: None,
@@ -244,6 +255,7 @@ impl Monitor {
                 tip_stale_ns: 0,
             },
             bolts_view: BTreeMap::new(),
+            tip_trace: TipTrace::new(),
         }
     }
 
@@ -291,9 +303,16 @@ impl Monitor {
             self.tip_latency
                 .record(e.t_est_ns.saturating_sub(e.t_acq_ns));
             let t = self.truth_ring[(e.source_seq as usize) & (TRUTH_RING - 1)];
-            if t.seq == e.source_seq && e.deflection_m.is_finite() {
-                self.tip_accuracy.add(e.deflection_m, t.deflection_m);
+            let truth = if t.seq == e.source_seq {
+                t.deflection_m
+            } else {
+                f64::NAN
+            };
+            if truth.is_finite() && e.deflection_m.is_finite() {
+                self.tip_accuracy.add(e.deflection_m, truth);
             }
+            self.tip_trace
+                .push(e.t_acq_ns, e.deflection_m, truth, e.sigma_m);
             self.last_tip = Some(e);
             self.tip_seen_ns = Some(seen_at(e.t_acq_ns, now));
         }
@@ -310,6 +329,10 @@ impl Monitor {
             let name = bolt_status::name(b.status);
             if v.transitions.last() != Some(&name) {
                 v.transitions.push(name);
+                if v.changes.len() == CHANGES_KEPT {
+                    v.changes.pop_front();
+                }
+                v.changes.push_back((b.t_est_ns, b.status));
             }
             v.last = b;
             v.readings += 1;
