@@ -147,10 +147,23 @@ fn python_ctypes_structs_match_the_contract() {
             .unwrap()
             .iter()
             .flat_map(|s| [&s["payload"], &s["user_header"]])
-            .find(|t| t["type_name"] == tn)
-            .unwrap_or_else(|| panic!("type name {tn} not used by any service"));
-        assert_eq!(py_t["size"], info["size"], "{name} size");
-        assert_eq!(py_t["align"], info["align"], "{name} align");
+            .find(|t| t["type_name"] == tn);
+        match info {
+            Some(info) => {
+                assert_eq!(py_t["size"], info["size"], "{name} size");
+                assert_eq!(py_t["align"], info["align"], "{name} align");
+            }
+            // The fleet's types travel on Zenoh, not on an iceoryx2 service: their size is the
+            // layout's, and they hold u64 fields, so 8-byte aligned.
+            None => {
+                assert!(
+                    ["TipSummary", "Alarm"].contains(&name),
+                    "type name {tn} not used by any service"
+                );
+                assert_eq!(py_t["size"], layout["size"], "{name} size");
+                assert_eq!(py_t["align"], 8, "{name} align");
+            }
+        }
     }
 }
 

@@ -118,6 +118,10 @@ fn the_metrics_parse_and_equal_the_summary() {
         .unwrap_or(0.0)
             > 0.0
             && sample(&live, "hubwatch_bolt_status", ("bolt", "4")) == Some(1.0)
+            // CPU % needs two readings of /proc a second apart: wait for it, not a duration.
+            && live
+                .iter()
+                .any(|(n, _, _)| n == "hubwatch_process_cpu_percent")
     });
     assert!(moving, "no live estimator counts / green bolt 4: {live:?}");
     for name in [

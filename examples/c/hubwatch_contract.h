@@ -210,4 +210,66 @@ _Static_assert(offsetof(hubwatch_ProcessStats, name) == 104, "hubwatch_ProcessSt
 _Static_assert(offsetof(hubwatch_ProcessStats, flags) == 136, "hubwatch_ProcessStats.flags offset");
 _Static_assert(offsetof(hubwatch_ProcessStats, _reserved) == 140, "hubwatch_ProcessStats._reserved offset");
 
+/* hubwatch.TipSummary.v1 (88 bytes) */
+typedef struct hubwatch_TipSummary {
+    uint64_t seq;
+    uint64_t t_start_ns;
+    uint64_t t_end_ns;
+    uint64_t t_pub_ns;
+    uint32_t samples;
+    uint32_t gaps;
+    double last_m;
+    double peak_m;
+    double rms_m;
+    double sigma_m;
+    uint64_t latency_p99_ns;
+    uint32_t flags;
+    uint32_t _reserved;
+} hubwatch_TipSummary;
+#define HUBWATCH_TIPSUMMARY_TYPE_NAME "hubwatch.TipSummary.v1"
+_Static_assert(sizeof(hubwatch_TipSummary) == 88, "hubwatch_TipSummary size");
+_Static_assert(_Alignof(hubwatch_TipSummary) == 8, "hubwatch_TipSummary alignment");
+_Static_assert(offsetof(hubwatch_TipSummary, seq) == 0, "hubwatch_TipSummary.seq offset");
+_Static_assert(offsetof(hubwatch_TipSummary, t_start_ns) == 8, "hubwatch_TipSummary.t_start_ns offset");
+_Static_assert(offsetof(hubwatch_TipSummary, t_end_ns) == 16, "hubwatch_TipSummary.t_end_ns offset");
+_Static_assert(offsetof(hubwatch_TipSummary, t_pub_ns) == 24, "hubwatch_TipSummary.t_pub_ns offset");
+_Static_assert(offsetof(hubwatch_TipSummary, samples) == 32, "hubwatch_TipSummary.samples offset");
+_Static_assert(offsetof(hubwatch_TipSummary, gaps) == 36, "hubwatch_TipSummary.gaps offset");
+_Static_assert(offsetof(hubwatch_TipSummary, last_m) == 40, "hubwatch_TipSummary.last_m offset");
+_Static_assert(offsetof(hubwatch_TipSummary, peak_m) == 48, "hubwatch_TipSummary.peak_m offset");
+_Static_assert(offsetof(hubwatch_TipSummary, rms_m) == 56, "hubwatch_TipSummary.rms_m offset");
+_Static_assert(offsetof(hubwatch_TipSummary, sigma_m) == 64, "hubwatch_TipSummary.sigma_m offset");
+_Static_assert(offsetof(hubwatch_TipSummary, latency_p99_ns) == 72, "hubwatch_TipSummary.latency_p99_ns offset");
+_Static_assert(offsetof(hubwatch_TipSummary, flags) == 80, "hubwatch_TipSummary.flags offset");
+_Static_assert(offsetof(hubwatch_TipSummary, _reserved) == 84, "hubwatch_TipSummary._reserved offset");
+
+/* hubwatch.Alarm.v1 (88 bytes) */
+typedef struct hubwatch_Alarm {
+    uint64_t seq;
+    uint64_t run_ns;
+    uint64_t t_ns;
+    uint64_t t_pub_ns;
+    uint32_t kind;
+    uint32_t severity;
+    uint32_t subject;
+    uint32_t value;
+    uint32_t previous;
+    uint32_t _reserved;
+    uint8_t name[32];
+} hubwatch_Alarm;
+#define HUBWATCH_ALARM_TYPE_NAME "hubwatch.Alarm.v1"
+_Static_assert(sizeof(hubwatch_Alarm) == 88, "hubwatch_Alarm size");
+_Static_assert(_Alignof(hubwatch_Alarm) == 8, "hubwatch_Alarm alignment");
+_Static_assert(offsetof(hubwatch_Alarm, seq) == 0, "hubwatch_Alarm.seq offset");
+_Static_assert(offsetof(hubwatch_Alarm, run_ns) == 8, "hubwatch_Alarm.run_ns offset");
+_Static_assert(offsetof(hubwatch_Alarm, t_ns) == 16, "hubwatch_Alarm.t_ns offset");
+_Static_assert(offsetof(hubwatch_Alarm, t_pub_ns) == 24, "hubwatch_Alarm.t_pub_ns offset");
+_Static_assert(offsetof(hubwatch_Alarm, kind) == 32, "hubwatch_Alarm.kind offset");
+_Static_assert(offsetof(hubwatch_Alarm, severity) == 36, "hubwatch_Alarm.severity offset");
+_Static_assert(offsetof(hubwatch_Alarm, subject) == 40, "hubwatch_Alarm.subject offset");
+_Static_assert(offsetof(hubwatch_Alarm, value) == 44, "hubwatch_Alarm.value offset");
+_Static_assert(offsetof(hubwatch_Alarm, previous) == 48, "hubwatch_Alarm.previous offset");
+_Static_assert(offsetof(hubwatch_Alarm, _reserved) == 52, "hubwatch_Alarm._reserved offset");
+_Static_assert(offsetof(hubwatch_Alarm, name) == 56, "hubwatch_Alarm.name offset");
+
 #endif /* HUBWATCH_CONTRACT_H */

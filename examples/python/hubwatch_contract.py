@@ -191,7 +191,53 @@ class ProcessStats(ctypes.Structure):
         return "hubwatch.ProcessStats.v1"
 
 
-CONTRACT_TYPES = [AccelSample, SweepHeader, ImpedancePoint, TipEstimate, BoltStatus, TipTruth, BoltTruth, ProcessStats]
+class TipSummary(ctypes.Structure):
+    """hubwatch.TipSummary.v1 (88 bytes)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("t_start_ns", ctypes.c_uint64),
+        ("t_end_ns", ctypes.c_uint64),
+        ("t_pub_ns", ctypes.c_uint64),
+        ("samples", ctypes.c_uint32),
+        ("gaps", ctypes.c_uint32),
+        ("last_m", ctypes.c_double),
+        ("peak_m", ctypes.c_double),
+        ("rms_m", ctypes.c_double),
+        ("sigma_m", ctypes.c_double),
+        ("latency_p99_ns", ctypes.c_uint64),
+        ("flags", ctypes.c_uint32),
+        ("_reserved", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "hubwatch.TipSummary.v1"
+
+
+class Alarm(ctypes.Structure):
+    """hubwatch.Alarm.v1 (88 bytes)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("run_ns", ctypes.c_uint64),
+        ("t_ns", ctypes.c_uint64),
+        ("t_pub_ns", ctypes.c_uint64),
+        ("kind", ctypes.c_uint32),
+        ("severity", ctypes.c_uint32),
+        ("subject", ctypes.c_uint32),
+        ("value", ctypes.c_uint32),
+        ("previous", ctypes.c_uint32),
+        ("_reserved", ctypes.c_uint32),
+        ("name", ctypes.c_uint8 * 32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "hubwatch.Alarm.v1"
+
+
+CONTRACT_TYPES = [AccelSample, SweepHeader, ImpedancePoint, TipEstimate, BoltStatus, TipTruth, BoltTruth, ProcessStats, TipSummary, Alarm]
 
 
 def accel_buffer(rate_hz: float, buffer_s: float) -> int:

@@ -192,7 +192,7 @@ mod tests {
             .expect_err("bad hub");
         assert_eq!(
             e.to_string(),
-            "t.toml: fleet.hub: `a b` may hold only A–Z, a–z, 0–9, _ and -"
+            "t.toml:2: fleet.hub: `a b` may hold only A–Z, a–z, 0–9, _ and -"
         );
     }
 

@@ -248,8 +248,39 @@ mod tests {
         assert_eq!(ours(&tt), reference(&tt));
         assert_eq!(ours(&bt), reference(&bt));
         assert_eq!(ours(&s), reference(&s));
+        let ts = crate::contract::fleet::TipSummary {
+            seq: 70,
+            t_start_ns: 71,
+            t_end_ns: 72,
+            t_pub_ns: 73,
+            samples: 74,
+            gaps: 75,
+            last_m: 76.5,
+            peak_m: -77.5,
+            rms_m: 78.5,
+            sigma_m: 79.5,
+            latency_p99_ns: 80,
+            flags: 81,
+            _reserved: 82,
+        };
+        let mut al = crate::contract::fleet::Alarm {
+            seq: 90,
+            run_ns: 91,
+            t_ns: 92,
+            t_pub_ns: 93,
+            kind: 94,
+            severity: 95,
+            subject: 96,
+            value: 97,
+            previous: 98,
+            _reserved: 99,
+            ..Default::default()
+        };
+        al.name[..10].copy_from_slice(b"classifier");
+        assert_eq!(ours(&ts), reference(&ts));
+        assert_eq!(ours(&al), reference(&al));
         // Every type with a layout is covered above.
-        assert_eq!(layout::layouts().len(), 8);
+        assert_eq!(layout::layouts().len(), 10);
         assert_eq!(decode_fixed::<BoltStatus>("b", &ours(&b)), Ok(b));
     }
 
