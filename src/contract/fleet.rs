@@ -124,22 +124,12 @@ pub mod alarm_kind {
 impl Alarm {
     /// The process name as text (up to the first NUL).
     pub fn name_str(&self) -> std::borrow::Cow<'_, str> {
-        let end = self
-            .name
-            .iter()
-            .position(|&b| b == 0)
-            .unwrap_or(PROCESS_NAME_LEN);
-        String::from_utf8_lossy(&self.name[..end])
+        super::messages::name_text(&self.name)
     }
 
     /// Stores `name`, cut at a character boundary to fit.
     pub fn set_name(&mut self, name: &str) {
-        self.name = [0; PROCESS_NAME_LEN];
-        let mut end = name.len().min(PROCESS_NAME_LEN);
-        while !name.is_char_boundary(end) {
-            end -= 1;
-        }
-        self.name[..end].copy_from_slice(&name.as_bytes()[..end]);
+        self.name = super::messages::name_bytes(name);
     }
 }
 

@@ -310,23 +310,33 @@ pub const STATS_FLAG_FINAL: u32 = 2;
 impl ProcessStats {
     /// The process name as text (up to the first NUL; invalid UTF-8 is shown lossily).
     pub fn name_str(&self) -> std::borrow::Cow<'_, str> {
-        let end = self
-            .name
-            .iter()
-            .position(|&b| b == 0)
-            .unwrap_or(PROCESS_NAME_LEN);
-        String::from_utf8_lossy(&self.name[..end])
+        name_text(&self.name)
     }
 
     /// Stores `name`, cut at a character boundary to fit [`PROCESS_NAME_LEN`] bytes.
     pub fn set_name(&mut self, name: &str) {
-        self.name = [0; PROCESS_NAME_LEN];
-        let mut end = name.len().min(PROCESS_NAME_LEN);
-        while !name.is_char_boundary(end) {
-            end -= 1;
-        }
-        self.name[..end].copy_from_slice(&name.as_bytes()[..end]);
+        self.name = name_bytes(name);
     }
+}
+
+/// A NUL-padded name field as text (up to the first NUL; invalid UTF-8 is shown lossily).
+pub fn name_text(name: &[u8; PROCESS_NAME_LEN]) -> std::borrow::Cow<'_, str> {
+    let end = name
+        .iter()
+        .position(|&b| b == 0)
+        .unwrap_or(PROCESS_NAME_LEN);
+    String::from_utf8_lossy(&name[..end])
+}
+
+/// `name` as a NUL-padded field, cut at a character boundary to fit [`PROCESS_NAME_LEN`] bytes.
+pub fn name_bytes(name: &str) -> [u8; PROCESS_NAME_LEN] {
+    let mut out = [0; PROCESS_NAME_LEN];
+    let mut end = name.len().min(PROCESS_NAME_LEN);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    out[..end].copy_from_slice(&name.as_bytes()[..end]);
+    out
 }
 
 /// What a process does, as carried in [`ProcessStats::role`].
