@@ -19,19 +19,7 @@ fn up_with(
     extra: &str,
     args: &[&str],
 ) -> (Launcher, PathBuf) {
-    let cfg = s.file(&format!("{}.toml", p.prefix), &format!("{base}\n{extra}"));
-    let sum = s.path().join(format!("{}.json", p.prefix));
-    let mut a = vec![
-        "up".to_string(),
-        "--plain".into(),
-        "--config".into(),
-        cfg.display().to_string(),
-        "--summary-json".into(),
-        sum.display().to_string(),
-    ];
-    a.extend(args.iter().map(|x| x.to_string()));
-    let a: Vec<&str> = a.iter().map(String::as_str).collect();
-    (Launcher::spawn(hubwatch(p, s, &a)), sum)
+    up_on(p, s, &format!("{base}\n{extra}"), args)
 }
 
 fn bolts(sum: &serde_json::Value) -> &Vec<serde_json::Value> {

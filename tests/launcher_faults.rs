@@ -19,19 +19,7 @@ fn start(
     extra: &str,
     args: &[&str],
 ) -> (Launcher, std::path::PathBuf) {
-    let cfg = s.file(&format!("{}.toml", p.prefix), &format!("{LIGHT}\n{extra}"));
-    let sum = s.path().join(format!("{}.json", p.prefix));
-    let mut a = vec![
-        "up".to_string(),
-        "--plain".into(),
-        "--config".into(),
-        cfg.display().to_string(),
-        "--summary-json".into(),
-        sum.display().to_string(),
-    ];
-    a.extend(args.iter().map(|x| x.to_string()));
-    let a: Vec<&str> = a.iter().map(String::as_str).collect();
-    let mut up = Launcher::spawn(hubwatch(p, s, &a));
+    let (mut up, sum) = up_on(p, s, &format!("{LIGHT}\n{extra}"), args);
     assert!(
         up.wait_for_output("hubwatch up: ready", EVENT),
         "set {} never ready\n{}",

@@ -187,6 +187,29 @@ pub fn hubwatch(p: &TestPrefix, s: &Scratch, args: &[&str]) -> Command {
     c
 }
 
+/// `hubwatch up --plain` on `config` (written as `<prefix>.toml` in the scratch directory) with
+/// a summary at `<prefix>.json`, plus `args`; returns the launcher and the summary's path.
+pub fn up_on(
+    p: &TestPrefix,
+    s: &Scratch,
+    config: &str,
+    args: &[&str],
+) -> (Launcher, std::path::PathBuf) {
+    let cfg = s.file(&format!("{}.toml", p.prefix), config);
+    let sum = s.path().join(format!("{}.json", p.prefix));
+    let mut a = vec![
+        "up".to_string(),
+        "--plain".into(),
+        "--config".into(),
+        cfg.display().to_string(),
+        "--summary-json".into(),
+        sum.display().to_string(),
+    ];
+    a.extend(args.iter().map(|x| x.to_string()));
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    (Launcher::spawn(hubwatch(p, s, &a)), sum)
+}
+
 impl Launcher {
     /// Starts `cmd` in a new process group.
     pub fn spawn(mut cmd: Command) -> Self {
