@@ -32,7 +32,7 @@ pub struct BenchArgs {
     #[arg(long, value_name = "HZ")]
     pub rate: Vec<f64>,
     /// Seconds per paced run (default: the plan's).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub paced_s: Option<f64>,
     /// Write the report as JSON here.
     #[arg(long)]

@@ -193,6 +193,10 @@ impl ClassifyArgs {
     /// # Errors
     /// Unreadable calibration or sweep files, bad CSV (file and line named), bad thresholds.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        for p in &self.sweeps {
+            crate::formats::sniff::expect_csv(p, crate::formats::sniff::FileKind::SweepCsv)
+                .map_err(|e| anyhow::anyhow!("classify: {e}"))?;
+        }
         let cal = load_calibration(self.calibration.as_deref())?;
         let cfg = ClassifierConfig {
             thresholds: crate::bolts::Thresholds {

@@ -100,11 +100,28 @@ pub(crate) fn tool_node(cfg: &Config, tool: &str) -> anyhow::Result<transport::I
 pub(crate) const TOOL_WAIT: WaitMode = WaitMode::Block;
 
 /// A duration on the command line, in seconds: a plain number (`2.5`) or a human duration
-/// (`10s`, `5m`, `1h30m`, `250ms`).
+/// (`10s`, `5m`, `1h30m`, `250ms`). Every flag that asks for seconds parses with this (or
+/// with [`parse_duration0_s`] where 0 means "off").
 ///
 /// # Errors
 /// Neither form, or not positive and finite; the message quotes the text.
 pub fn parse_duration_s(s: &str) -> Result<f64, String> {
+    let secs = duration_secs(s)?;
+    if secs <= 0.0 {
+        return Err(format!("`{s}`: give a positive duration"));
+    }
+    Ok(secs)
+}
+
+/// [`parse_duration_s`] for flags where `0` is meaningful (do not wait, do not linger).
+///
+/// # Errors
+/// Neither form, or negative or not finite; the message quotes the text.
+pub fn parse_duration0_s(s: &str) -> Result<f64, String> {
+    duration_secs(s)
+}
+
+fn duration_secs(s: &str) -> Result<f64, String> {
     let t = s.trim();
     let secs = match t.parse::<f64>() {
         Ok(v) => v,
@@ -112,15 +129,16 @@ pub fn parse_duration_s(s: &str) -> Result<f64, String> {
             .map_err(|e| format!("`{s}`: not a duration ({e}); give seconds or e.g. 10s, 5m, 1h"))?
             .as_secs_f64(),
     };
-    if !(secs > 0.0 && secs.is_finite()) {
-        return Err(format!("`{s}`: give a positive duration"));
+    if !(secs >= 0.0 && secs.is_finite()) {
+        return Err(format!("`{s}`: give a duration of zero or more, finite"));
     }
     Ok(secs)
 }
 
 #[cfg(test)]
 mod duration_tests {
-    use super::parse_duration_s;
+    use super::{parse_duration_s, parse_duration0_s};
+    use proptest::prelude::*;
 
     #[test]
     fn durations_read_as_seconds_or_with_units() {
@@ -133,5 +151,52 @@ mod duration_tests {
         assert!(parse_duration_s("-3").is_err());
         let e = parse_duration_s("ten").unwrap_err();
         assert!(e.contains("`ten`: not a duration"), "{e}");
+    }
+
+    #[test]
+    fn the_table_of_forms() {
+        // (text, seconds) read by hand from humantime's units.
+        let table = [
+            ("1", 1.0),
+            (" 7 ", 7.0),
+            ("0.5", 0.5),
+            ("1e-3", 1e-3),
+            ("250ms", 0.25),
+            ("10s", 10.0),
+            ("90s", 90.0),
+            ("5m", 300.0),
+            ("5min", 300.0),
+            ("1h", 3600.0),
+            ("2h 30m", 9000.0),
+            ("1d", 86400.0),
+            ("1500us", 0.0015),
+        ];
+        for (t, want) in table {
+            assert_eq!(parse_duration_s(t), Ok(want), "{t}");
+            assert_eq!(parse_duration0_s(t), Ok(want), "{t}");
+        }
+        assert_eq!(parse_duration0_s("0"), Ok(0.0));
+        assert_eq!(parse_duration0_s("0s"), Ok(0.0));
+        for bad in ["", "s", "-1", "-1s", "inf", "NaN", "5 parsecs", "1x"] {
+            assert!(parse_duration0_s(bad).is_err(), "{bad}");
+            assert!(parse_duration_s(bad).is_err(), "{bad}");
+        }
+        assert!(parse_duration_s("0s").unwrap_err().contains("positive"));
+    }
+
+    proptest! {
+        #[test]
+        fn units_scale_exactly(n in 1u64..1_000_000) {
+            let ms = parse_duration_s(&format!("{n}ms")).unwrap();
+            prop_assert!((ms - n as f64 / 1e3).abs() <= 1e-12 * n as f64);
+            prop_assert_eq!(parse_duration_s(&format!("{n}s")), Ok(n as f64));
+            prop_assert_eq!(parse_duration_s(&format!("{n}m")), Ok(n as f64 * 60.0));
+            prop_assert_eq!(parse_duration_s(&format!("{n}h")), Ok(n as f64 * 3600.0));
+        }
+
+        #[test]
+        fn plain_numbers_are_seconds(x in 1e-6f64..1e7) {
+            prop_assert_eq!(parse_duration_s(&x.to_string()), Ok(x));
+        }
     }
 }

@@ -40,7 +40,7 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "1,10,100")]
     pub hubs: Vec<usize>,
     /// Measurement window per count, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 10.0)]
     pub seconds: f64,
     /// Print JSON rows instead of the Markdown table.
     #[arg(long)]
@@ -161,7 +161,7 @@ pub struct StatusArgs {
     #[command(flatten)]
     conn: ConnectArgs,
     /// Listen this long before printing, s (health comes once a second).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration0_s, default_value_t = 1.5)]
     pub wait: f64,
     /// Print the view as JSON.
     #[arg(long)]
@@ -248,10 +248,10 @@ pub struct WatchArgs {
     #[arg(long)]
     pub json: bool,
     /// Print the hubs this often, s.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 2.0)]
     pub every: f64,
     /// Stop after this long, s (default: until Ctrl-C).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub duration: Option<f64>,
 }
 
@@ -329,7 +329,7 @@ pub struct QueryArgs {
     /// The hub, SITE/HUB.
     pub hub: String,
     /// Seconds of raw data (the gateway keeps `fleet.raw_ring_s`).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub seconds: f64,
     /// The MCAP file to write.
     #[arg(long)]
@@ -338,7 +338,7 @@ pub struct QueryArgs {
     #[arg(long, default_value_t = 0)]
     pub sensor: u32,
     /// How long to wait for the answer, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 10.0)]
     pub timeout: f64,
     #[command(flatten)]
     conn: ConnectArgs,
@@ -388,14 +388,14 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "sim")]
     pub site: String,
     /// Stop after this long, s (default: until Ctrl-C).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub duration: Option<f64>,
     /// Loosen a synthetic hub's bolt: HUB:BOLT:SECONDS (index, bolt id, when); yellow, red 2 s
     /// later. Repeatable.
     #[arg(long)]
     pub loosen: Vec<Loosen>,
     /// Every synthetic hub's bolt 1 toggles yellow/green this often, s (alarm load).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration0_s, default_value_t = 0.0)]
     pub flap: f64,
     /// Seed of the synthetic tip signals.
     #[arg(long, default_value_t = 1)]

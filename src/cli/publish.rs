@@ -33,7 +33,7 @@ pub struct PubCommon {
     #[arg(long, default_value_t = 0)]
     pub wait_subscribers: usize,
     /// Longest wait for subscribers, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration0_s, default_value_t = 10.0)]
     pub wait_s: f64,
     /// Inject a fault into every 10th message.
     #[arg(long, value_enum)]

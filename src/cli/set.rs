@@ -108,7 +108,7 @@ impl UpArgs {
 #[derive(Debug, Args)]
 pub struct StatusArgs {
     /// Listen this long before printing, s (heartbeats come at ~10 Hz).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 1.0)]
     pub seconds: f64,
     #[command(flatten)]
     set: SetArgs,
@@ -133,7 +133,7 @@ pub struct TopArgs {
     #[arg(long, value_name = "COLSxROWS", value_parser = parse_size)]
     pub once: Option<(u16, u16)>,
     /// With `--once`: how long to listen first, s.
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 1.5)]
     pub seconds: f64,
     /// Where the set's logs are (as `up --log-dir`).
     #[arg(long, env = "HUBWATCH_LOG_DIR", value_name = "DIR")]

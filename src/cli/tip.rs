@@ -34,7 +34,7 @@ pub struct SimulateTipArgs {
     #[arg(long, default_value_t = 1000.0)]
     pub rate_hz: f64,
     /// Run length, s.
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 40.0)]
     pub seconds: f64,
     /// RNG seed.
     #[arg(long, default_value_t = 1)]
@@ -206,6 +206,8 @@ impl EstimateArgs {
             guard_deflection_m: self.guard_deflection_m,
             ..TipFilterConfig::default()
         };
+        crate::formats::sniff::expect_csv(&self.input, crate::formats::sniff::FileKind::TipCsv)
+            .map_err(|e| anyhow::anyhow!("--in: {e}"))?;
         let (accel, times) = read_accel_csv(&self.input)?;
         let model = FilterModel::new(&config).context("building the filter model")?;
         let mut filter = build_from_model(&config, &model).context("designing the filter")?;

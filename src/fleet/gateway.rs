@@ -196,7 +196,7 @@ fn zenoh_side(
         }
     })
     .map_err(|e| anyhow::anyhow!("declaring hub {id} on zenoh: {e}"))?;
-    eprintln!("gateway: hub {id} on zenoh ({})", ends.connect.join(","));
+    tracing::info!("gateway: hub {id} on zenoh ({})", ends.connect.join(","));
     loop {
         crossbeam_channel::select! {
             recv(alarms) -> a => match a {
@@ -213,7 +213,7 @@ fn zenoh_side(
         link.put_alarm(&stamp(a));
     }
     let s = link.sent;
-    eprintln!(
+    tracing::info!(
         "gateway: {} messages ({} bytes) to zenoh, {} refused",
         s.messages, s.bytes, s.errors
     );
@@ -237,7 +237,7 @@ fn put(link: &mut HubLink, o: Out) {
         Out::Stats(s) => link.put_stats(&s.name_str(), &s),
         Out::Raw(r, v) => {
             if let Err(e) = reply_samples(&r, &v) {
-                eprintln!("gateway: raw reply to {}: {e}", r.query.key_expr());
+                tracing::warn!("gateway: raw reply to {}: {e}", r.query.key_expr());
             }
         }
         Out::RawErr(r, why) => {
@@ -359,7 +359,7 @@ pub fn run(cfg: &Config, name: &str, wait: WaitMode, restarts: u64) -> anyhow::R
     let _ = wait; // the gateway always sleeps between polls, whatever the process table says
     let mut side = Side::new(cfg, fleet, t0, data_tx, alarm_tx, raw_rx);
     let cap = side.ring.capacity();
-    eprintln!("{name}: hub {id}, ring of {cap} samples, polling every {POLL:?}");
+    tracing::info!("{name}: hub {id}, ring of {cap} samples, polling every {POLL:?}");
     let (mut next_hb, stale_ns) = (t0, period_ns(cfg.stream.stale_after_s));
     let hb_ns = period_ns(HEARTBEAT_PERIOD.as_secs_f64());
     run_loop(&node, WaitMode::Block, &Inputs::new(), POLL, |_| {
@@ -388,6 +388,6 @@ pub fn run(cfg: &Config, name: &str, wait: WaitMode, restarts: u64) -> anyhow::R
         Ok(res) => res?,
         Err(_) => anyhow::bail!("the zenoh thread panicked"),
     }
-    eprintln!("{name}: stopping; {r} received, {h} handed to zenoh, {d} lost, {n} alarms");
+    tracing::info!("{name}: stopping; {r} received, {h} handed to zenoh, {d} lost, {n} alarms");
     Ok(())
 }

@@ -229,7 +229,7 @@ impl HubLink {
                 }
                 Err(e) => {
                     if self.sent.errors == 0 {
-                        eprintln!("hub {}: declaring bolt {}: {e}", self.id, s.bolt_id);
+                        tracing::warn!("hub {}: declaring bolt {}: {e}", self.id, s.bolt_id);
                     }
                     self.sent.errors += 1;
                     return;

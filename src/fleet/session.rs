@@ -162,7 +162,7 @@ pub fn open_client_retrying(
             Ok(s) => return Ok(Some(s)),
             Err(SessionError::Open { why, .. }) => {
                 if !warned {
-                    eprintln!(
+                    tracing::warn!(
                         "gateway: no router at {} yet ({why}); retrying",
                         e.connect.join(",")
                     );

@@ -9,5 +9,6 @@ pub mod launch;
 pub mod mcap;
 #[cfg(test)]
 pub mod props;
+pub mod sniff;
 pub mod sweep_csv;
 pub mod tip_csv;

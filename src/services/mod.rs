@@ -8,6 +8,7 @@
 
 pub mod classifier;
 pub mod estimator;
+pub mod log;
 pub mod sensor_sim;
 
 use std::path::PathBuf;
@@ -98,10 +99,19 @@ pub fn service_main(
         svc: ServiceArgs,
     }
     let cli = <Cli as clap::Parser>::parse();
+    log::init();
+    tracing::debug!(
+        "{binary} {}: configuration {}, prefix {}, name {}, wait {}",
+        env!("CARGO_PKG_VERSION"),
+        cli.svc.config.as_ref().map_or("(embedded default)".to_string(), |p| p.display().to_string()),
+        cli.svc.prefix.as_deref().unwrap_or("(from the configuration)"),
+        cli.svc.name.as_deref().unwrap_or(default_name),
+        cli.svc.wait.map_or("(from the configuration)".to_string(), |w| w.to_string()),
+    );
     match cli.svc.resolve(default_name).and_then(|env| run(&env)) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{binary}: {e:#}");
+            tracing::error!("{binary}: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }

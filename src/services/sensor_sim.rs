@@ -55,7 +55,7 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
             .context("starting the sweep thread")?
     };
     hb.publish()?;
-    eprintln!(
+    tracing::info!(
         "{}: {} on {} at {rate} Hz (truth σ_v {:.3} m/s²), sweeping bolts {:?} every {} s, wait {}",
         env.name,
         cfg.sim.tip.excitation,
@@ -131,7 +131,7 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     } else {
         Ok(())
     };
-    eprintln!(
+    tracing::info!(
         "{}: stopping; {accel_sent} samples, {} sweeps; pacing lateness p50 {} ns p99 {} ns max {} ns",
         env.name,
         sweeps_sent.load(Ordering::Relaxed),

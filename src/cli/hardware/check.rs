@@ -18,7 +18,7 @@ pub struct CheckSourceArgs {
     /// The service, e.g. hubwatch/accel/0 or hubwatch/impedance/4.
     pub service: String,
     /// How long to listen, s.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 5.0)]
     pub seconds: f64,
     /// Expected accel rate, Hz (default: stream.accel_rate_hz of the configuration).
     #[arg(long)]

@@ -31,7 +31,7 @@ pub struct RecordArgs {
     /// hubwatch/impedance/<bolt> of the configuration).
     pub services: Vec<String>,
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub duration: Option<f64>,
     /// Print the per-service report as JSON.
     #[arg(long)]

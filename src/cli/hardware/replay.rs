@@ -30,18 +30,18 @@ pub struct ReplayArgs {
     #[arg(long, conflicts_with = "recording")]
     pub sweep_csv: Vec<PathBuf>,
     /// Spacing of CSV sweeps of one bolt, s.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 1.0)]
     pub sweep_period_s: f64,
     /// 1 = original pacing, N = N times faster, max = as fast as possible (a consumer whose
     /// buffer of stream.buffer_s seconds overflows then loses data, visible in its seq gaps).
     #[arg(long, default_value = "1")]
     pub speed: Speed,
     /// Wait this long for a subscriber on every service before the first message (0: do not).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration0_s, default_value_t = 10.0)]
     pub wait_subscribers_s: f64,
     /// Keep the publishers this long after the last message (a sample lives in its
     /// publisher's memory, so a slow reader needs it alive), s.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration0_s, default_value_t = 1.0)]
     pub linger_s: f64,
     /// Leave out bad messages (time going back, non-finite or implausible values, wrong ids,
     /// seq going back), counted, instead of refusing the whole input.
@@ -52,7 +52,7 @@ pub struct ReplayArgs {
     pub max_accel_mps2: f64,
     /// Longest wait between two messages, s: longer gaps in the input are shortened to it
     /// (and counted), so a stamp far in the future never hangs replay.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 5.0)]
     pub max_gap_s: f64,
     /// Accept a recording that ends inside a record (a killed recorder's `.partial` file, a
     /// full disk): replay the messages of its complete chunks. CRC and length errors are
@@ -75,6 +75,7 @@ impl ReplayArgs {
             max_accel_mps2: self.max_accel_mps2,
             skip_bad: self.skip_bad,
         };
+        self.check_kinds()?;
         if let Some(r) = &self.recording {
             let rec = read_recording(r, self.partial)?;
             if let Some(t) = &rec.truncated {
@@ -99,6 +100,19 @@ impl ReplayArgs {
             checks,
         )?;
         Ok((items.items, 0, items.skipped))
+    }
+
+    /// An obvious mix-up (a CSV as the recording, a recording as a CSV, one CSV kind for
+    /// the other) is refused naming the flag that takes it.
+    fn check_kinds(&self) -> anyhow::Result<()> {
+        use crate::formats::sniff::{FileKind, expect_for_replay};
+        let given = self.recording.iter().map(|p| (p, FileKind::Mcap));
+        let tips = self.tip_csv.iter().map(|p| (p, FileKind::TipCsv));
+        let sweeps = self.sweep_csv.iter().map(|p| (p, FileKind::SweepCsv));
+        for (path, want) in given.chain(tips).chain(sweeps) {
+            expect_for_replay(path, want).map_err(|e| anyhow::anyhow!("replay: {e}"))?;
+        }
+        Ok(())
     }
 
     /// Publishes everything, paced, then checks that every message read was published.

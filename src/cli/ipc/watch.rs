@@ -24,7 +24,7 @@ pub struct EchoArgs {
     #[arg(long)]
     pub json: bool,
     /// Give up after this many seconds (waiting for the service included).
-    #[arg(long, default_value_t = 3600.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 3600.0)]
     pub timeout_s: f64,
     #[command(flatten)]
     set: SetArgs,
@@ -36,7 +36,7 @@ pub struct HzArgs {
     /// Service name, e.g. hubwatch/accel/0.
     pub service: String,
     /// Measure for this long, s (default: until Ctrl-C), printing a line per second.
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub seconds: Option<f64>,
     /// Print the final report as JSON.
     #[arg(long)]

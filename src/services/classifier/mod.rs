@@ -42,7 +42,7 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     hb.publish()?;
     let name = &env.name;
     let (period_s, w) = (setup.sweep_period_s, env.wait);
-    eprintln!("{name}: classifying bolts {ids:?} (a sweep every {period_s} s), wait {w}");
+    tracing::info!("{name}: classifying bolts {ids:?} (a sweep every {period_s} s), wait {w}");
     let inputs = subs.iter().fold(Inputs::new(), |i, s| i.with_slices(s));
     run_loop(&node, env.wait, &inputs, HEARTBEAT_PERIOD, |wake| {
         if wake == Wake::Tick {
@@ -61,7 +61,12 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
                 out.send(msg)?;
                 hb.record_latency(msg.t_est_ns.saturating_sub(msg.t_acq_ns));
                 if let Some(change) = core.light_change() {
-                    eprintln!("{name}: {change}");
+                    // A light change is rare (hysteresis), never per sweep.
+                    if change.status.status == crate::contract::bolt_status::RED {
+                        tracing::warn!("{name}: {change}");
+                    } else {
+                        tracing::info!("{name}: {change}");
+                    }
                 }
             }
         }
@@ -72,6 +77,6 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     hb.publish_final()?;
     let c = hb.counters;
     let (n, p, i, l) = (c.received, c.published, c.invalid, c.dropped);
-    eprintln!("{name}: stopping; {n} sweeps, {p} published, {i} invalid, {l} lost");
+    tracing::info!("{name}: stopping; {n} sweeps, {p} published, {i} invalid, {l} lost");
     Ok(())
 }

@@ -40,7 +40,7 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let mut hb = Heartbeat::open(&node, &env.name, Role::Estimator, env.restarts)?;
     hb.publish()?;
     let (name, w) = (&env.name, env.wait);
-    eprintln!(
+    tracing::info!(
         "{name}: {} filter on {} at {rate} Hz, wait {w}, reading {accel_name}",
         cfg.tip.filter, cfg.tip.preset
     );
@@ -50,7 +50,11 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
             let stale = core.stale(now_ns());
             if stale != hb.stale {
                 let now = if stale { "stale" } else { "back" };
-                eprintln!("{name}: input {accel_name} {now}");
+                if stale {
+                    tracing::warn!("{name}: input {accel_name} {now}");
+                } else {
+                    tracing::info!("{name}: input {accel_name} {now}");
+                }
             }
             hb.stale = stale;
             hb.counters = core.counters();
@@ -72,7 +76,7 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     hb.counters = core.counters();
     hb.publish_final()?;
     let (c, p) = (hb.counters, hb.total.percentiles());
-    eprintln!(
+    tracing::info!(
         "{name}: stopping; {} received, {} published, {} lost, {} invalid; acq→est p50 {} ns p99 {} ns max {} ns",
         c.received, c.published, c.dropped, c.invalid, p.p50_ns, p.p99_ns, p.max_ns
     );
