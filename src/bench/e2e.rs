@@ -93,7 +93,7 @@ impl Hops {
 }
 
 /// The estimator's `dropped` from `hubwatch up --summary-json`.
-fn estimator_dropped(json_path: &Path) -> Option<u64> {
+pub(super) fn estimator_dropped(json_path: &Path) -> Option<u64> {
     let text = std::fs::read_to_string(json_path).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     v["processes"].as_array()?.iter().find_map(|p| {
@@ -104,7 +104,7 @@ fn estimator_dropped(json_path: &Path) -> Option<u64> {
 }
 
 /// Starts `hubwatch up` with `cfg_path` for `secs` (plus start-up), its summary to `json_path`.
-fn start_set(
+pub(super) fn start_set(
     hubwatch: &Path,
     cfg_path: &Path,
     json_path: &Path,

@@ -22,6 +22,7 @@
 
 pub mod e2e;
 pub mod hub;
+pub mod live;
 pub mod paced;
 pub mod peer;
 pub mod pingpong;

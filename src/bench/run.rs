@@ -75,6 +75,38 @@ pub fn run(
     command: &str,
     out: &mut dyn Write,
 ) -> anyhow::Result<Report> {
+    run_with_progress(plan, launcher, hubwatch, command, out, &mut |_, _, _| {})
+}
+
+/// The expected cost of each step of `plan`, s: a ping-pong case's time budget, a paced
+/// rate's two runs plus a set's start and stop. For a progress bar's ETA, not a promise.
+pub fn step_weights(plan: &Plan) -> Vec<f64> {
+    let cases = plan.cases().into_iter().map(|(_, b)| b.max_s);
+    let paced = plan.paced.iter().map(|&(_, secs)| 2.0 * secs + 6.0);
+    cases.chain(paced).collect()
+}
+
+/// [`run`], calling `progress(done, total, what)` before each step with the weights of
+/// [`step_weights`] (and once at the end with `done == total`).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_with_progress(
+    plan: &Plan,
+    launcher: &Launcher,
+    hubwatch: Option<&Path>,
+    command: &str,
+    out: &mut dyn Write,
+    progress: &mut dyn FnMut(f64, f64, &str),
+) -> anyhow::Result<Report> {
+    let weights = step_weights(plan);
+    let total: f64 = weights.iter().sum();
+    let mut done = 0.0;
+    let mut step = weights.iter();
+    let mut next = |what: &str, progress: &mut dyn FnMut(f64, f64, &str)| {
+        progress(done, total, what);
+        done += step.next().copied().unwrap_or(0.0);
+    };
     let machine = sys::describe_machine(plan.pinning);
     writeln!(
         out,
@@ -88,6 +120,8 @@ pub fn run(
     let mut pingpong = Vec::new();
     let mut failures = Vec::new();
     for (case, budget) in plan.cases() {
+        let what = format!("{} {} {} B", case.transport.as_str(), case.mode, case.payload_bytes);
+        next(&what, progress);
         match pingpong::run_case(case, budget, plan.pinning, launcher) {
             Ok(r) => {
                 writeln!(out, "{}", render::case_line(&r))?;
@@ -108,11 +142,13 @@ pub fn run(
     }
     let mut paced_results = Vec::new();
     for &(rate, secs) in &plan.paced {
+        next(&format!("paced {rate} Hz"), progress);
         let r = run_rate(rate, secs, launcher, hubwatch);
         writeln!(out, "{}", render::paced_line(&r))?;
         failures.extend(r.errors.iter().cloned());
         paced_results.push(r);
     }
+    progress(total, total, "done");
     let ratios = ratios::ratios(&pingpong, &paced_results);
     Ok(Report {
         command: command.to_string(),

@@ -10,7 +10,10 @@ use crate::config::Config;
 use crate::contract::print::{self, Sizing};
 use crate::transport;
 
+mod list;
 mod watch;
+
+pub use list::ListArgs;
 
 use super::common::SetArgs;
 pub use watch::{EchoArgs, HzArgs};

@@ -18,6 +18,7 @@ pub mod common;
 pub mod fleet;
 pub mod hardware;
 pub mod ipc;
+pub mod progress;
 pub mod publish;
 pub mod set;
 pub mod tip;
@@ -62,6 +63,8 @@ pub enum Command {
     Replay(hardware::ReplayArgs),
     /// Remove the shared memory and dead nodes of a prefix.
     Clean(ipc::CleanArgs),
+    /// The services that exist now: type, messaging pattern, publishers and subscribers.
+    List(ipc::ListArgs),
     /// The discrete beam model and filter gains, or model calibration.
     Model(tip::ModelArgs),
     /// Offline truth simulations written to CSV.
@@ -128,6 +131,7 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Echo(a) => a.run(out),
         Command::Hz(a) => a.run(out),
         Command::Clean(a) => a.run(out),
+        Command::List(a) => a.run(out),
         Command::CheckSource(a) => a.run(out),
         Command::Record(a) => a.run(out),
         Command::Replay(a) => a.run(out),

@@ -4,6 +4,7 @@
 //! iceoryx2 (except the derive in `contract`), so an upgrade touches two modules.
 
 pub mod cleanup;
+pub mod list;
 pub mod node;
 pub mod ports;
 pub mod prefix;

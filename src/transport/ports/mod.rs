@@ -9,7 +9,7 @@
 //! - [`SlicePublisher`] / [`SliceSubscriber`]: slices with a user header (sweeps).
 
 mod fixed;
-mod open;
+pub(crate) mod open;
 mod shared;
 mod slice;
 
