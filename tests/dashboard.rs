@@ -316,3 +316,80 @@ fn top_attaches_to_a_running_set() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// The pid of the `hubwatch` child of the pane's shell (`up` itself), read from /proc.
+fn up_pid(t: &Tmux) -> Option<i32> {
+    let o = Command::new("tmux")
+        .args(["-L", &t.sock, "display-message", "-p", "-t", "t", "#{pane_pid}"])
+        .output()
+        .ok()?;
+    let shell: i32 = String::from_utf8_lossy(&o.stdout).trim().parse().ok()?;
+    let tasks = std::fs::read_dir(format!("/proc/{shell}/task")).ok()?;
+    for task in tasks.flatten() {
+        let kids = std::fs::read_to_string(task.path().join("children")).unwrap_or_default();
+        for pid in kids.split_whitespace().filter_map(|k| k.parse::<i32>().ok()) {
+            let comm = std::fs::read_to_string(format!("/proc/{pid}/comm")).unwrap_or_default();
+            if comm.trim() == "hubwatch" {
+                return Some(pid);
+            }
+        }
+    }
+    None
+}
+
+/// A tmux format variable of the pane (`alternate_on`, `cursor_flag`).
+fn pane_flag(t: &Tmux, var: &str) -> String {
+    let o = Command::new("tmux")
+        .args(["-L", &t.sock, "display-message", "-p", "-t", "t", &format!("#{{{var}}}")])
+        .output()
+        .expect("tmux display-message");
+    String::from_utf8_lossy(&o.stdout).trim().to_string()
+}
+
+/// `up` with the dashboard on a terminal, stopped by SIGTERM or SIGHUP from outside: the
+/// terminal is given back (alternate screen left, cursor shown, cooked mode: `stty -a` run in
+/// the pane right after reports `icanon` and `echo`), the summary is printed, and a shell
+/// prompt comes up.
+#[test]
+fn a_signal_to_up_gives_the_terminal_back() {
+    let _g = serial();
+    for sig in [libc::SIGTERM, libc::SIGHUP] {
+        let p = TestPrefix::new();
+        let s = Scratch::new(&p);
+        let cfg = s.write("cfg.toml", SCENARIO);
+        let up = shell(
+            &p,
+            &["up", "--config", cfg.to_str().unwrap(), "--duration", "90"],
+        );
+        let script = format!(
+            "{up}; echo HUBWATCH-EXIT=$?; stty -a | tr ' ;' '\\n\\n' | grep -xE -- '-?(icanon|echo)' | tr '\\n' ' '; echo; PS1='shell-prompt$ ' exec sh -i"
+        );
+        let t = Tmux::new(&format!("{}sig", p.prefix), 100, 30, &script);
+        let (ok, screen) = t.wait(Duration::from_secs(40), |sc| {
+            sc.contains("estimator") && sc.contains("q quit")
+        });
+        assert!(ok, "no dashboard:\n{screen}");
+        assert_eq!(pane_flag(&t, "alternate_on"), "1", "the dashboard is on the alternate screen");
+        let pid = up_pid(&t).expect("the pid of hubwatch up in the pane");
+        // SAFETY: kill(2) on the pid of the `hubwatch up` this test started in its pane.
+        unsafe {
+            libc::kill(pid, sig);
+        }
+        let (ok, screen) = t.wait(Duration::from_secs(30), |sc| sc.contains("shell-prompt$"));
+        assert!(ok, "no shell prompt after signal {sig}:\n{screen}");
+        let modes = screen
+            .lines()
+            .skip_while(|l| !l.contains("HUBWATCH-EXIT="))
+            .nth(1)
+            .unwrap_or_default()
+            .to_string();
+        let words: Vec<&str> = modes.split_whitespace().collect();
+        assert_eq!(words, ["icanon", "echo"], "stty after signal {sig}: {modes:?}\n{screen}");
+        assert!(!screen.contains('┌') && !screen.contains('●'), "{screen}");
+        assert!(screen.contains("  logs: "), "no summary after signal {sig}:\n{screen}");
+        assert_eq!(pane_flag(&t, "alternate_on"), "0", "signal {sig}: still on the alternate screen");
+        assert_eq!(pane_flag(&t, "cursor_flag"), "1", "signal {sig}: cursor hidden");
+        drop(t);
+        let _ = std::fs::remove_dir_all(test_state_home().join("hubwatch").join(&p.prefix));
+    }
+}

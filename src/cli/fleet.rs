@@ -437,7 +437,11 @@ impl SimulateArgs {
             dir: simulate::default_dir(),
         };
         let stop = stop_flag()?;
+        let bar = self
+            .duration
+            .map(|d| crate::cli::progress::TimedBar::new(d, "fleet simulate", d >= 10.0));
         let r = simulate::simulate(&o, &stop);
+        drop(bar);
         simulate::remove_dir(&o.dir);
         let r = r?;
         writeln!(out, "{}", serde_json::to_string(&r)?)?;

@@ -86,6 +86,47 @@ impl Drop for Bar {
     }
 }
 
+/// A bar that follows the wall clock through a run of known length (`--duration`), moved by
+/// its own thread; stopped and cleared on drop.
+pub struct TimedBar {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl TimedBar {
+    /// A bar over `total_s` seconds titled `what` (hidden as [`Bar::new`] decides).
+    pub fn new(total_s: f64, what: &str, enabled: bool) -> TimedBar {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let bar = Bar::new((total_s * 10.0).ceil() as u64, what, enabled);
+        if !bar.shown() {
+            return TimedBar { stop, thread: None };
+        }
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let t0 = std::time::Instant::now();
+            while !flag.load(Ordering::Relaxed) {
+                bar.set_position((t0.elapsed().as_secs_f64() * 10.0) as u64);
+                std::thread::sleep(Duration::from_millis(200));
+            }
+            bar.finish();
+        });
+        TimedBar {
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for TimedBar {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// A writer that passes whole lines to its inner writer while the bar is hidden.
 pub struct LineWriter<'a> {
     bar: Option<&'a ProgressBar>,

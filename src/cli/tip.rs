@@ -13,7 +13,7 @@ use clap::Args;
 use crate::formats::tip_csv::{EstimateRow, read_accel_csv, write_estimate_csv, write_truth_csv};
 use crate::kalman::{FilterKind, FilterModel, TipFilterConfig, build_from_model, estimate_record};
 use crate::model::{InputHold, Mismatch, Preset};
-use crate::sim::tip::{ExcitationKind, Hold, TipSimConfig, simulate};
+use crate::sim::tip::{ExcitationKind, Hold, TipSimConfig};
 
 mod eval;
 mod model;
@@ -121,8 +121,17 @@ impl SimulateTipArgs {
     /// Invalid parameters; the output file cannot be written.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         let config = self.config();
-        let rec = simulate(&config).context("simulating the truth")?;
+        // A bar only for long records (about 10 s and more of work: millions of samples).
+        let samples = (config.seconds * config.rate_hz).round() as u64;
+        let work = samples.saturating_mul(config.oversample.max(1) as u64);
+        let bar = crate::cli::progress::Bar::new(samples, "simulate tip", work >= 5_000_000);
+        let rec = crate::sim::tip::simulate_with(&config, &mut |done, total| {
+            bar.set(done as u64, &format!("{done} of {total} samples"));
+        })
+        .context("simulating the truth")?;
+        bar.set(samples, "writing the CSV");
         write_truth_csv(&self.out, &config, &rec)?;
+        bar.finish();
         let peak = rec.deflection_m.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         writeln!(
             out,

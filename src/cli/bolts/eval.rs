@@ -39,13 +39,16 @@ impl EvalBoltsArgs {
     /// # Errors
     /// Bad options, simulator or classifier set-up errors, or when a figure cannot be written.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
-        let r = eval::run(EvalOptions {
+        let bar = crate::cli::progress::Bar::new(eval::STAGES as u64, "eval bolts", !self.quick);
+        let options = EvalOptions {
             quick: self.quick,
             seed_cal: self.seed_cal,
             seed_test: self.seed_test,
             scatter: self.scatter,
             noise_rel: self.noise_rel,
-        })?;
+        };
+        let r = eval::run_with(options, &mut |done, _, what| bar.set(done as u64, what))?;
+        bar.finish();
         let mut text = String::new();
         markdown::write_report(&mut text, &r)?;
         out.write_all(text.as_bytes())?;

@@ -12,7 +12,7 @@ use crate::model::analytic::ConvergenceTable;
 use crate::plot::tip as plots;
 use crate::sim::tip::Hold;
 use crate::sim::tip::matrix::{
-    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps, run_seeds,
+    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps,
 };
 use crate::sim::tip::sensitivity::{FilterSensitivity, sensitivity};
 use crate::sim::tip::targets::{Metric, SeedStat, check_targets};
@@ -88,7 +88,15 @@ impl EvalTipArgs {
         };
         let origin = Instant::now();
         let clock = || origin.elapsed().as_nanos() as u64;
-        let reports = run_seeds(&spec, &self.seeds.0, &clock)?;
+        let runs = crate::sim::tip::matrix::truth_runs(self.quick) * self.seeds.0.len();
+        let bar = crate::cli::progress::Bar::new(runs as u64, "eval tip", !self.quick || runs > 8);
+        let done = std::sync::atomic::AtomicU64::new(0);
+        let tick = || {
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            bar.set(n, &format!("{n} of {runs} truth runs"));
+        };
+        let reports = crate::sim::tip::matrix::run_seeds_with(&spec, &self.seeds.0, &clock, &tick)?;
+        bar.finish();
         print_matrix(out, &reports, &self.seeds.0)?;
         print_targets(out, &reports)?;
         if let Some(dir) = &self.plot {

@@ -178,6 +178,25 @@ pub struct BoltsEval {
 /// # Errors
 /// [`EvalError::BadOptions`], or a campaign / fit failure.
 pub fn run(options: EvalOptions) -> Result<BoltsEval, EvalError> {
+    run_with(options, &mut |_, _, _| {})
+}
+
+/// The stages of [`run_with`]'s progress.
+pub const STAGES: usize = 11;
+
+/// [`run`], calling `stage(done, STAGES, what)` before each stage (and at the end).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_with(
+    options: EvalOptions,
+    stage: &mut dyn FnMut(usize, usize, &str),
+) -> Result<BoltsEval, EvalError> {
+    let mut step = 0;
+    let mut next = |what: &str| {
+        stage(step, STAGES, what);
+        step += 1;
+    };
     let o = options;
     if !(0.0..=0.2).contains(&o.scatter) || !(0.0..=0.1).contains(&o.noise_rel) {
         return Err(EvalError::BadOptions {
@@ -194,6 +213,7 @@ pub fn run(options: EvalOptions) -> Result<BoltsEval, EvalError> {
     let estimator_washers = if o.quick { 8 } else { 40 };
     let mut estimators = Vec::new();
     for noise in [0.0, washer.noise_rel] {
+        next("damping estimators");
         let cfg = WasherConfig {
             noise_rel: noise,
             ..washer
@@ -205,10 +225,12 @@ pub fn run(options: EvalOptions) -> Result<BoltsEval, EvalError> {
             &mut est,
         )?);
     }
+    next("calibration");
     let calibration = calibrate(washer, o.seed_cal, &mut est)?;
     let cal = &calibration.calibration;
     let hub = HubTorqueCampaign::uniform(washer, o.seed_test, if o.quick { 60 } else { 1000 });
     let mut hub_points = Vec::new();
+    next("hub campaign");
     let hub_score = hub.run(ClassifierConfig::default(), cal, |t, r| {
         if r.invalid.is_none() {
             hub_points.push((t, r.damping_ratio));
@@ -217,6 +239,7 @@ pub fn run(options: EvalOptions) -> Result<BoltsEval, EvalError> {
     let scatter_hubs = if o.quick { 30 } else { 300 };
     let mut scatter_rows = Vec::new();
     for scatter in [0.02, 0.03, 0.04, 0.05] {
+        next("washer scatter");
         let w = WasherConfig {
             damping_scatter: scatter,
             ..washer
@@ -234,11 +257,14 @@ pub fn run(options: EvalOptions) -> Result<BoltsEval, EvalError> {
             score: hc.run(ClassifierConfig::default(), &c, |_, _| {})?,
         });
     }
+    next("CX-100 scenario");
     let cx100 = cx100::run(o.seed_test, cal)?;
     let n_seeds = if o.quick { 2 } else { 10 };
     let seeds: Vec<u64> = (o.seed_test..o.seed_test + n_seeds).collect();
     let n_hubs = if o.quick { 60 } else { 1000 };
+    next("install references");
     let reference = reference::run(washer, o.seed_cal, &seeds, n_hubs, &mut est)?;
+    next("temperature");
     let temperature = temperature::run(
         washer,
         o.seed_cal,
@@ -247,6 +273,7 @@ pub fn run(options: EvalOptions) -> Result<BoltsEval, EvalError> {
         o.quick,
         &mut est,
     )?;
+    stage(STAGES, STAGES, "done");
     Ok(BoltsEval {
         options,
         washer,

@@ -148,6 +148,25 @@ pub fn run_matrix(
     spec: &MatrixSpec,
     clock_ns: &(dyn Fn() -> u64 + Sync),
 ) -> Result<MatrixReport, EvalError> {
+    run_matrix_with(spec, clock_ns, &|| {})
+}
+
+/// The number of truth runs (preset × excitation × noise × matched/mismatched) of one seed's
+/// matrix: the unit of [`run_seeds_with`]'s progress.
+pub fn truth_runs(quick: bool) -> usize {
+    let (presets, excitations, _, noises) = axes(quick);
+    presets.len() * excitations.len() * noises.len() * 2
+}
+
+/// [`run_matrix`], calling `on_truth()` after each truth run's variants are scored.
+///
+/// # Errors
+/// As [`run_matrix`].
+pub fn run_matrix_with(
+    spec: &MatrixSpec,
+    clock_ns: &(dyn Fn() -> u64 + Sync),
+    on_truth: &(dyn Fn() + Sync),
+) -> Result<MatrixReport, EvalError> {
     let (presets, excitations, variants, noises) = axes(spec.quick);
     let mut rows = Vec::new();
     let mut traces = Vec::new();
@@ -199,6 +218,7 @@ pub fn run_matrix(
                             traces.push((excitation, variant, result));
                         }
                     }
+                    on_truth();
                 }
             }
         }
@@ -245,6 +265,20 @@ pub fn run_seeds(
     seeds: &[u64],
     clock_ns: &(dyn Fn() -> u64 + Sync),
 ) -> Result<Vec<MatrixReport>, EvalError> {
+    run_seeds_with(spec, seeds, clock_ns, &|| {})
+}
+
+/// [`run_seeds`], calling `on_truth()` after each truth run of any seed (from the worker
+/// threads; [`truth_runs`] per seed in all).
+///
+/// # Errors
+/// As [`run_seeds`].
+pub fn run_seeds_with(
+    spec: &MatrixSpec,
+    seeds: &[u64],
+    clock_ns: &(dyn Fn() -> u64 + Sync),
+    on_truth: &(dyn Fn() + Sync),
+) -> Result<Vec<MatrixReport>, EvalError> {
     let workers = std::thread::available_parallelism().map_or(1, usize::from);
     let mut reports = Vec::with_capacity(seeds.len());
     for chunk in seeds.chunks(workers.max(1)) {
@@ -257,7 +291,7 @@ pub fn run_seeds(
                         keep_traces: spec.keep_traces && seed == seeds[0],
                         ..*spec
                     };
-                    scope.spawn(move || run_matrix(&spec, clock_ns))
+                    scope.spawn(move || run_matrix_with(&spec, clock_ns, on_truth))
                 })
                 .collect();
             handles

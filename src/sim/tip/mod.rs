@@ -291,6 +291,18 @@ pub struct TruthRecord {
 /// # Errors
 /// As [`TipSimulator::new`].
 pub fn simulate(config: &TipSimConfig) -> Result<TruthRecord, SimError> {
+    simulate_with(config, &mut |_, _| {})
+}
+
+/// [`simulate`], calling `progress(done, total)` every 1 % of the samples (for a progress
+/// bar; it cannot change the record).
+///
+/// # Errors
+/// As [`TipSimulator::new`].
+pub fn simulate_with(
+    config: &TipSimConfig,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<TruthRecord, SimError> {
     let mut sim = TipSimulator::new(config)?;
     let n = (config.seconds * config.rate_hz).round() as usize;
     let mut r = TruthRecord {
@@ -307,7 +319,11 @@ pub fn simulate(config: &TipSimConfig) -> Result<TruthRecord, SimError> {
     ] {
         v.reserve(n);
     }
-    for _ in 0..n {
+    let every = (n / 100).max(1);
+    for k in 0..n {
+        if k % every == 0 {
+            progress(k, n);
+        }
         let s = sim.next_sample();
         r.t_s.push(s.t_s);
         r.force_n.push(s.force_n);
@@ -316,6 +332,7 @@ pub fn simulate(config: &TipSimConfig) -> Result<TruthRecord, SimError> {
         r.accel_true_mps2.push(s.accel_true_mps2);
         r.accel_mps2.push(s.accel_mps2);
     }
+    progress(n, n);
     Ok(r)
 }
 
