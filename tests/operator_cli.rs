@@ -90,8 +90,9 @@ fn rust_log_is_the_fallback_and_hubwatch_log_wins() {
     assert!(e.contains("ERROR hubwatch-classifier: reading /nonexistent/hubwatch.toml"), "{e}");
     let e = run(&[("RUST_LOG", "debug"), ("HUBWATCH_LOG", "error")]);
     assert!(!e.contains("DEBUG") && e.contains("ERROR"), "{e}");
-    let e = run(&[("HUBWATCH_LOG", "loud")]);
-    assert!(e.contains("HUBWATCH_LOG=`loud`: not a log filter"), "{e}");
+    let e = run(&[("HUBWATCH_LOG", "hubwatch=loud")]);
+    assert!(e.contains("HUBWATCH_LOG=`hubwatch=loud`: not a log filter"), "{e}");
+    assert!(e.contains("ERROR hubwatch-classifier"), "logging at info after a bad filter: {e}");
 }
 
 fn list_json(p: &TestPrefix, args: &[&str]) -> Vec<serde_json::Value> {

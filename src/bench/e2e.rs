@@ -110,7 +110,10 @@ pub(super) fn start_set(
     json_path: &Path,
     secs: f64,
 ) -> anyhow::Result<PeerGuard> {
+    // The configuration file names the prefix: a HUBWATCH_PREFIX of the caller would win.
     let child = Command::new(hubwatch)
+        .env_remove("HUBWATCH_PREFIX")
+        .env_remove("HUBWATCH_CONFIG")
         .arg("up")
         .arg("--config")
         .arg(cfg_path)
