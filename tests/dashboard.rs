@@ -320,14 +320,25 @@ fn top_attaches_to_a_running_set() {
 /// The pid of the `hubwatch` child of the pane's shell (`up` itself), read from /proc.
 fn up_pid(t: &Tmux) -> Option<i32> {
     let o = Command::new("tmux")
-        .args(["-L", &t.sock, "display-message", "-p", "-t", "t", "#{pane_pid}"])
+        .args([
+            "-L",
+            &t.sock,
+            "display-message",
+            "-p",
+            "-t",
+            "t",
+            "#{pane_pid}",
+        ])
         .output()
         .ok()?;
     let shell: i32 = String::from_utf8_lossy(&o.stdout).trim().parse().ok()?;
     let tasks = std::fs::read_dir(format!("/proc/{shell}/task")).ok()?;
     for task in tasks.flatten() {
         let kids = std::fs::read_to_string(task.path().join("children")).unwrap_or_default();
-        for pid in kids.split_whitespace().filter_map(|k| k.parse::<i32>().ok()) {
+        for pid in kids
+            .split_whitespace()
+            .filter_map(|k| k.parse::<i32>().ok())
+        {
             let comm = std::fs::read_to_string(format!("/proc/{pid}/comm")).unwrap_or_default();
             if comm.trim() == "hubwatch" {
                 return Some(pid);
@@ -340,7 +351,15 @@ fn up_pid(t: &Tmux) -> Option<i32> {
 /// A tmux format variable of the pane (`alternate_on`, `cursor_flag`).
 fn pane_flag(t: &Tmux, var: &str) -> String {
     let o = Command::new("tmux")
-        .args(["-L", &t.sock, "display-message", "-p", "-t", "t", &format!("#{{{var}}}")])
+        .args([
+            "-L",
+            &t.sock,
+            "display-message",
+            "-p",
+            "-t",
+            "t",
+            &format!("#{{{var}}}"),
+        ])
         .output()
         .expect("tmux display-message");
     String::from_utf8_lossy(&o.stdout).trim().to_string()
@@ -369,7 +388,11 @@ fn a_signal_to_up_gives_the_terminal_back() {
             sc.contains("estimator") && sc.contains("q quit")
         });
         assert!(ok, "no dashboard:\n{screen}");
-        assert_eq!(pane_flag(&t, "alternate_on"), "1", "the dashboard is on the alternate screen");
+        assert_eq!(
+            pane_flag(&t, "alternate_on"),
+            "1",
+            "the dashboard is on the alternate screen"
+        );
         let pid = up_pid(&t).expect("the pid of hubwatch up in the pane");
         // SAFETY: kill(2) on the pid of the `hubwatch up` this test started in its pane.
         unsafe {
@@ -384,11 +407,26 @@ fn a_signal_to_up_gives_the_terminal_back() {
             .unwrap_or_default()
             .to_string();
         let words: Vec<&str> = modes.split_whitespace().collect();
-        assert_eq!(words, ["icanon", "echo"], "stty after signal {sig}: {modes:?}\n{screen}");
+        assert_eq!(
+            words,
+            ["icanon", "echo"],
+            "stty after signal {sig}: {modes:?}\n{screen}"
+        );
         assert!(!screen.contains('┌') && !screen.contains('●'), "{screen}");
-        assert!(screen.contains("  logs: "), "no summary after signal {sig}:\n{screen}");
-        assert_eq!(pane_flag(&t, "alternate_on"), "0", "signal {sig}: still on the alternate screen");
-        assert_eq!(pane_flag(&t, "cursor_flag"), "1", "signal {sig}: cursor hidden");
+        assert!(
+            screen.contains("  logs: "),
+            "no summary after signal {sig}:\n{screen}"
+        );
+        assert_eq!(
+            pane_flag(&t, "alternate_on"),
+            "0",
+            "signal {sig}: still on the alternate screen"
+        );
+        assert_eq!(
+            pane_flag(&t, "cursor_flag"),
+            "1",
+            "signal {sig}: cursor hidden"
+        );
         drop(t);
         let _ = std::fs::remove_dir_all(test_state_home().join("hubwatch").join(&p.prefix));
     }

@@ -22,12 +22,19 @@ wait = "block"
 
 fn estimator(p: &TestPrefix, cfg: &std::path::Path, log: &[(&str, &str)]) -> ChildGuard {
     let mut c = Command::new(env!("CARGO_BIN_EXE_hubwatch-estimator"));
-    c.args(["--config", cfg.to_str().unwrap(), "--prefix", &p.prefix, "--wait", "block"])
-        .env_remove("HUBWATCH_CONFIG")
-        .env_remove("HUBWATCH_LOG")
-        .env_remove("RUST_LOG")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
+    c.args([
+        "--config",
+        cfg.to_str().unwrap(),
+        "--prefix",
+        &p.prefix,
+        "--wait",
+        "block",
+    ])
+    .env_remove("HUBWATCH_CONFIG")
+    .env_remove("HUBWATCH_LOG")
+    .env_remove("RUST_LOG")
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped());
     for (k, v) in log {
         c.env(k, v);
     }
@@ -55,11 +62,15 @@ fn estimator_stderr(log: &[(&str, &str)]) -> String {
 fn a_service_logs_at_the_level_hubwatch_log_asks_for() {
     let debug = estimator_stderr(&[("HUBWATCH_LOG", "debug")]);
     assert!(
-        debug.lines().any(|l| l.starts_with("DEBUG hubwatch-estimator 0.")),
+        debug
+            .lines()
+            .any(|l| l.starts_with("DEBUG hubwatch-estimator 0.")),
         "{debug}"
     );
     assert!(
-        debug.lines().any(|l| l.contains(" INFO estimator: stopping;")),
+        debug
+            .lines()
+            .any(|l| l.contains(" INFO estimator: stopping;")),
         "{debug}"
     );
     let warn = estimator_stderr(&[("HUBWATCH_LOG", "warn")]);
@@ -75,9 +86,14 @@ fn rust_log_is_the_fallback_and_hubwatch_log_wins() {
     // A configuration that does not exist: the service fails at once, logging an error.
     let run = |env: &[(&str, &str)]| {
         let mut c = Command::new(env!("CARGO_BIN_EXE_hubwatch-classifier"));
-        c.args(["--config", "/nonexistent/hubwatch.toml", "--prefix", "tlognone_"])
-            .env_remove("HUBWATCH_LOG")
-            .env_remove("RUST_LOG");
+        c.args([
+            "--config",
+            "/nonexistent/hubwatch.toml",
+            "--prefix",
+            "tlognone_",
+        ])
+        .env_remove("HUBWATCH_LOG")
+        .env_remove("RUST_LOG");
         for (k, v) in env {
             c.env(k, v);
         }
@@ -87,12 +103,21 @@ fn rust_log_is_the_fallback_and_hubwatch_log_wins() {
     };
     let e = run(&[("RUST_LOG", "debug")]);
     assert!(e.contains("DEBUG hubwatch-classifier"), "{e}");
-    assert!(e.contains("ERROR hubwatch-classifier: reading /nonexistent/hubwatch.toml"), "{e}");
+    assert!(
+        e.contains("ERROR hubwatch-classifier: reading /nonexistent/hubwatch.toml"),
+        "{e}"
+    );
     let e = run(&[("RUST_LOG", "debug"), ("HUBWATCH_LOG", "error")]);
     assert!(!e.contains("DEBUG") && e.contains("ERROR"), "{e}");
     let e = run(&[("HUBWATCH_LOG", "hubwatch=loud")]);
-    assert!(e.contains("HUBWATCH_LOG=`hubwatch=loud`: not a log filter"), "{e}");
-    assert!(e.contains("ERROR hubwatch-classifier"), "logging at info after a bad filter: {e}");
+    assert!(
+        e.contains("HUBWATCH_LOG=`hubwatch=loud`: not a log filter"),
+        "{e}"
+    );
+    assert!(
+        e.contains("ERROR hubwatch-classifier"),
+        "logging at info after a bad filter: {e}"
+    );
 }
 
 fn list_json(p: &TestPrefix, args: &[&str]) -> Vec<serde_json::Value> {
@@ -103,7 +128,11 @@ fn list_json(p: &TestPrefix, args: &[&str]) -> Vec<serde_json::Value> {
     serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"))
 }
 
-fn find<'a>(all: &'a [serde_json::Value], name: &str, pattern: &str) -> Option<&'a serde_json::Value> {
+fn find<'a>(
+    all: &'a [serde_json::Value],
+    name: &str,
+    pattern: &str,
+) -> Option<&'a serde_json::Value> {
     all.iter()
         .find(|s| s["name"] == name && s["pattern"] == pattern)
 }
@@ -114,7 +143,11 @@ fn list_shows_the_services_of_a_running_set() {
     let s = Scratch::new(&p);
     let cfg = s.write("cfg.toml", BLOCKING);
     let cfg = cfg.to_str().unwrap();
-    let set = spawn_hubwatch("up", &p.prefix, &["up", "--plain", "--config", cfg, "--duration", "90"]);
+    let set = spawn_hubwatch(
+        "up",
+        &p.prefix,
+        &["up", "--plain", "--config", cfg, "--duration", "90"],
+    );
     let mut all = Vec::new();
     // Ready when the three services publish heartbeats and the launcher listens.
     let ready = wait_until(Duration::from_secs(40), || {
@@ -135,16 +168,28 @@ fn list_shows_the_services_of_a_running_set() {
     let sweeps: Vec<_> = all
         .iter()
         .filter(|s| s["pattern"] == "publish-subscribe")
-        .filter(|s| s["name"].as_str().is_some_and(|n| n.starts_with("hubwatch/impedance/")))
+        .filter(|s| {
+            s["name"]
+                .as_str()
+                .is_some_and(|n| n.starts_with("hubwatch/impedance/"))
+        })
         .collect();
     assert_eq!(sweeps.len(), 6, "{all:#?}");
     for sw in &sweeps {
         assert_eq!(sw["slice"], true, "{sw}");
         assert_eq!(sw["header_type"], "hubwatch.SweepHeader.v1", "{sw}");
-        assert_eq!((sw["publishers"].as_u64(), sw["subscribers"].as_u64()), (Some(1), Some(1)), "{sw}");
+        assert_eq!(
+            (sw["publishers"].as_u64(), sw["subscribers"].as_u64()),
+            (Some(1), Some(1)),
+            "{sw}"
+        );
     }
     let ev = find(&all, "hubwatch/impedance/4", "event").unwrap();
-    assert_eq!((ev["notifiers"].as_u64(), ev["listeners"].as_u64()), (Some(1), Some(1)), "{ev}");
+    assert_eq!(
+        (ev["notifiers"].as_u64(), ev["listeners"].as_u64()),
+        (Some(1), Some(1)),
+        "{ev}"
+    );
     // The name filter, with the ROS 2 spelling.
     let only = list_json(&p, &["/hubwatch/impedance"]);
     assert_eq!(only.len(), 12, "{only:#?}");
@@ -155,7 +200,11 @@ fn list_shows_the_services_of_a_running_set() {
     for col in ["service", "pattern", "pub", "sub", "nodes", "type"] {
         assert!(head.contains(col), "{text}");
     }
-    assert!(text.lines().any(|l| l.starts_with("hubwatch/tip ") && l.contains("TipEstimate")), "{text}");
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("hubwatch/tip ") && l.contains("TipEstimate")),
+        "{text}"
+    );
     set.signal(libc::SIGINT);
     let (status, _, err) = set.finish(Duration::from_secs(30));
     assert!(status.is_some_and(|s| s.success()), "{err}");
@@ -169,10 +218,17 @@ fn a_file_of_the_wrong_kind_names_the_right_flag() {
     let p = TestPrefix::new();
     let s = Scratch::new(&p);
     let tip = s.write("tip.csv", "t_s,accel_mps2\n0,0.1\n0.001,0.2\n");
-    let sweep = s.write("s4.csv", "# hubwatch sweep v1\n# bolt_id = 4\nfreq_hz,z_re_ohm,z_im_ohm\n40000,1,2\n");
+    let sweep = s.write(
+        "s4.csv",
+        "# hubwatch sweep v1\n# bolt_id = 4\nfreq_hz,z_re_ohm,z_im_ohm\n40000,1,2\n",
+    );
     let rec = s.path("r.mcap");
     std::fs::write(&rec, b"\x89MCAP0\r\n\x01not really").unwrap();
-    let (tip, sweep, rec) = (tip.to_str().unwrap(), sweep.to_str().unwrap(), rec.to_str().unwrap());
+    let (tip, sweep, rec) = (
+        tip.to_str().unwrap(),
+        sweep.to_str().unwrap(),
+        rec.to_str().unwrap(),
+    );
     let fails = |args: &[&str]| {
         let (ok, _, err) = run_hubwatch(&p.prefix, args);
         assert!(!ok, "{args:?} succeeded");
@@ -180,15 +236,28 @@ fn a_file_of_the_wrong_kind_names_the_right_flag() {
     };
     let e = fails(&["replay", tip]);
     assert!(
-        e.contains(&format!("{tip} is a tip CSV, not an MCAP recording: use `hubwatch replay --tip-csv {tip}`")),
+        e.contains(&format!(
+            "{tip} is a tip CSV, not an MCAP recording: use `hubwatch replay --tip-csv {tip}`"
+        )),
         "{e}"
     );
     let e = fails(&["replay", sweep]);
-    assert!(e.contains(&format!("`hubwatch replay --sweep-csv {sweep}`")), "{e}");
+    assert!(
+        e.contains(&format!("`hubwatch replay --sweep-csv {sweep}`")),
+        "{e}"
+    );
     let e = fails(&["replay", "--tip-csv", rec]);
-    assert!(e.contains(&format!("is an MCAP recording, not a tip CSV: use `hubwatch replay {rec}`")), "{e}");
+    assert!(
+        e.contains(&format!(
+            "is an MCAP recording, not a tip CSV: use `hubwatch replay {rec}`"
+        )),
+        "{e}"
+    );
     let e = fails(&["replay", "--sweep-csv", tip]);
-    assert!(e.contains("is a tip CSV, not a sweep CSV") && e.contains("--tip-csv"), "{e}");
+    assert!(
+        e.contains("is a tip CSV, not a sweep CSV") && e.contains("--tip-csv"),
+        "{e}"
+    );
     let e = fails(&["estimate", "--in", rec, "--out", "/dev/null"]);
     assert!(e.contains("is an MCAP recording, not a tip CSV"), "{e}");
     let e = fails(&["classify", tip]);
@@ -203,7 +272,16 @@ fn durations_with_units_work_on_the_commands() {
     let out = s.path("tip.csv");
     let (ok, _, err) = run_hubwatch(
         &p.prefix,
-        &["simulate", "tip", "--seconds", "250ms", "--rate-hz", "1000", "--out", out.to_str().unwrap()],
+        &[
+            "simulate",
+            "tip",
+            "--seconds",
+            "250ms",
+            "--rate-hz",
+            "1000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
     );
     assert!(ok, "{err}");
     let text = std::fs::read_to_string(&out).unwrap();
@@ -217,12 +295,29 @@ fn durations_with_units_work_on_the_commands() {
     let (ok, _, err) = run_hubwatch(&p.prefix, &["echo", "hubwatch/tip", "--timeout-s", "1s"]);
     assert!(!ok && !err.contains("not a duration"), "{err}");
     // fleet: parsed before any connection.
-    let (ok, _, err) = run_hubwatch(&p.prefix, &["fleet", "query", "site/hub", "--seconds", "5 parsecs", "--out", "/dev/null"]);
+    let (ok, _, err) = run_hubwatch(
+        &p.prefix,
+        &[
+            "fleet",
+            "query",
+            "site/hub",
+            "--seconds",
+            "5 parsecs",
+            "--out",
+            "/dev/null",
+        ],
+    );
     assert!(!ok && err.contains("`5 parsecs`: not a duration"), "{err}");
     // A bad duration names the text, and plain seconds still work.
     let (ok, _, err) = run_hubwatch(&p.prefix, &["up", "--duration", "ten"]);
-    assert!(!ok && err.contains("`ten`: not a duration") && err.contains("--duration"), "{err}");
-    let (ok, _, err) = run_hubwatch(&p.prefix, &["simulate", "tip", "--seconds", "0.1", "--out", "/dev/null"]);
+    assert!(
+        !ok && err.contains("`ten`: not a duration") && err.contains("--duration"),
+        "{err}"
+    );
+    let (ok, _, err) = run_hubwatch(
+        &p.prefix,
+        &["simulate", "tip", "--seconds", "0.1", "--out", "/dev/null"],
+    );
     assert!(ok, "{err}");
 }
 
@@ -230,7 +325,17 @@ fn durations_with_units_work_on_the_commands() {
 fn bench_live_measures_the_real_set_per_rate_and_mode() {
     let (ok, out, err) = run_hubwatch(
         "tbenchlive_",
-        &["bench", "--live", "--rates", "1000", "--modes", "block,hybrid", "--seconds", "1s", "--json"],
+        &[
+            "bench",
+            "--live",
+            "--rates",
+            "1000",
+            "--modes",
+            "block,hybrid",
+            "--seconds",
+            "1s",
+            "--json",
+        ],
     );
     assert!(ok, "{err}\n{out}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
@@ -241,7 +346,12 @@ fn bench_live_measures_the_real_set_per_rate_and_mode() {
         assert_eq!(c["rate_hz"], 1000.0, "{c:#}");
         assert!(c["error"].is_null(), "{c:#}");
         assert!(c["estimates"].as_u64().unwrap() > 0, "{c:#}");
-        let names: Vec<&str> = c["cpu"].as_array().unwrap().iter().filter_map(|p| p["name"].as_str()).collect();
+        let names: Vec<&str> = c["cpu"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|p| p["name"].as_str())
+            .collect();
         for n in ["up", "sensor-sim", "estimator", "classifier"] {
             assert!(names.contains(&n), "{n}: {c:#}");
         }

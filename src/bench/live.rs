@@ -128,13 +128,20 @@ fn cpu_now(pids: &BTreeMap<String, u32>) -> BTreeMap<String, f64> {
 ///
 /// # Errors
 /// A set that does not start, no estimates, or no heartbeat from the estimator.
-pub fn run_case(hubwatch: &Path, rate_hz: f64, mode: WaitMode, secs: f64) -> anyhow::Result<LiveCase> {
+pub fn run_case(
+    hubwatch: &Path,
+    rate_hz: f64,
+    mode: WaitMode,
+    secs: f64,
+) -> anyhow::Result<LiveCase> {
     let prefix = unique_prefix();
     let dir = std::env::temp_dir();
     let cfg_path: PathBuf = dir.join(format!("{prefix}live.toml"));
     let json_path: PathBuf = dir.join(format!("{prefix}live.json"));
     std::fs::write(&cfg_path, case_config(&prefix, rate_hz, mode))?;
-    let result = measure(hubwatch, &prefix, &cfg_path, &json_path, rate_hz, mode, secs);
+    let result = measure(
+        hubwatch, &prefix, &cfg_path, &json_path, rate_hz, mode, secs,
+    );
     let _ = std::fs::remove_file(&cfg_path);
     let _ = std::fs::remove_file(&json_path);
     let _ = crate::transport::cleanup::clean_prefix(&prefix);
@@ -173,28 +180,34 @@ fn measure(
     let t_close = t_open + (secs * 1e9) as u64;
     let mut cpu0: Option<(u64, BTreeMap<String, f64>)> = None;
     let inputs = Inputs::new().with(&tip).with(&stats);
-    run_loop::<anyhow::Error>(&node, WaitMode::Block, &inputs, Duration::from_millis(20), |w| {
-        let now = now_ns();
-        if now >= t_close {
-            return Ok(Activity::Stop);
-        }
-        if cpu0.is_none() && now >= t_open {
-            cpu0 = Some((now, cpu_now(&pids)));
-        }
-        if w == Wake::Tick {
-            return Ok(Activity::Idle);
-        }
-        let mut busy = false;
-        while let Some(s) = stats.receive()? {
-            busy = true;
-            pids.entry(name_text(&s.name).into_owned()).or_insert(s.pid);
-        }
-        while let Some(e) = tip.receive()? {
-            busy = true;
-            win.add(&e, cpu0.is_some());
-        }
-        Ok(if busy { Activity::Busy } else { Activity::Idle })
-    })?;
+    run_loop::<anyhow::Error>(
+        &node,
+        WaitMode::Block,
+        &inputs,
+        Duration::from_millis(20),
+        |w| {
+            let now = now_ns();
+            if now >= t_close {
+                return Ok(Activity::Stop);
+            }
+            if cpu0.is_none() && now >= t_open {
+                cpu0 = Some((now, cpu_now(&pids)));
+            }
+            if w == Wake::Tick {
+                return Ok(Activity::Idle);
+            }
+            let mut busy = false;
+            while let Some(s) = stats.receive()? {
+                busy = true;
+                pids.entry(name_text(&s.name).into_owned()).or_insert(s.pid);
+            }
+            while let Some(e) = tip.receive()? {
+                busy = true;
+                win.add(&e, cpu0.is_some());
+            }
+            Ok(if busy { Activity::Busy } else { Activity::Idle })
+        },
+    )?;
     let t1 = now_ns();
     let cpu1 = cpu_now(&pids);
     drop((tip, stats, node));
@@ -203,7 +216,10 @@ fn measure(
         anyhow::bail!("the measurement window never opened");
     };
     anyhow::ensure!(win.received > 0, "no estimates received in the window");
-    anyhow::ensure!(pids.contains_key("estimator"), "no heartbeat from the estimator");
+    anyhow::ensure!(
+        pids.contains_key("estimator"),
+        "no heartbeat from the estimator"
+    );
     let wall = (t1 - t0) as f64 * 1e-9;
     let mut cpu: Vec<ProcCpu> = pids
         .iter()
@@ -309,7 +325,8 @@ pub fn render_table(r: &LiveReport) -> String {
             us(p.p999_ns),
             us(p.max_ns),
             c.estimates,
-            c.estimator_dropped.map_or("?".to_string(), |d| d.to_string()),
+            c.estimator_dropped
+                .map_or("?".to_string(), |d| d.to_string()),
             c.tip_gaps_seen,
         ));
     }
@@ -364,7 +381,12 @@ mod tests {
             cases: vec![ok, bad],
         };
         let t = render_table(&r);
-        assert!(t.contains("| 1000 | block | 4.3 | – | – | – | 40.0 | 90.0 | 150.0 | 400.0 | 2000 | 0 | 0 |"), "{t}");
+        assert!(
+            t.contains(
+                "| 1000 | block | 4.3 | – | – | – | 40.0 | 90.0 | 150.0 | 400.0 | 2000 | 0 | 0 |"
+            ),
+            "{t}"
+        );
         assert!(t.contains("failed: no estimates"), "{t}");
     }
 }

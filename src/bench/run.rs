@@ -120,7 +120,12 @@ pub fn run_with_progress(
     let mut pingpong = Vec::new();
     let mut failures = Vec::new();
     for (case, budget) in plan.cases() {
-        let what = format!("{} {} {} B", case.transport.as_str(), case.mode, case.payload_bytes);
+        let what = format!(
+            "{} {} {} B",
+            case.transport.as_str(),
+            case.mode,
+            case.payload_bytes
+        );
         next(&what, progress);
         match pingpong::run_case(case, budget, plan.pinning, launcher) {
             Ok(r) => {

@@ -86,7 +86,9 @@ impl BenchArgs {
         }
         let json = match self.json.as_deref() {
             Some(p) if p == std::path::Path::new("-") => {
-                anyhow::bail!("--json: give a file (`--json report.json`); only `--live` prints JSON to stdout")
+                anyhow::bail!(
+                    "--json: give a file (`--json report.json`); only `--live` prints JSON to stdout"
+                )
             }
             other => other,
         };
@@ -110,7 +112,14 @@ impl BenchArgs {
             let mut progress = |done: f64, total: f64, what: &str| {
                 bar.set((1000.0 * done / total.max(1e-9)) as u64, what);
             };
-            bench::run::run_with_progress(&plan, &launcher, Some(&hubwatch), &command, &mut w, &mut progress)?
+            bench::run::run_with_progress(
+                &plan,
+                &launcher,
+                Some(&hubwatch),
+                &command,
+                &mut w,
+                &mut progress,
+            )?
         };
         bar.finish();
         bench::render::finish(
@@ -132,7 +141,10 @@ impl BenchArgs {
         } else {
             self.rates.clone()
         };
-        if let Some(r) = rates.iter().find(|r| !(r.is_finite() && (1.0..=100_000.0).contains(*r))) {
+        if let Some(r) = rates
+            .iter()
+            .find(|r| !(r.is_finite() && (1.0..=100_000.0).contains(*r)))
+        {
             anyhow::bail!("--rates: {r} Hz is outside 1–100000 Hz");
         }
         let modes = if self.modes.is_empty() {
@@ -145,9 +157,16 @@ impl BenchArgs {
         let launcher = Launcher::current(&["bench"])?;
         let total = rates.len() * modes.len();
         let bar = Bar::new(total as u64, "bench --live", !to_stdout);
-        let report: LiveReport = live::run_live(&launcher.exe, &rates, &modes, secs, command, &mut |done, _, what| {
-            bar.set(done as u64, what);
-        });
+        let report: LiveReport = live::run_live(
+            &launcher.exe,
+            &rates,
+            &modes,
+            secs,
+            command,
+            &mut |done, _, what| {
+                bar.set(done as u64, what);
+            },
+        );
         bar.finish();
         let json = serde_json::to_string_pretty(&report)?;
         if to_stdout {
@@ -156,19 +175,29 @@ impl BenchArgs {
             let table = live::render_table(&report);
             out.write_all(table.as_bytes())?;
             if let Some(p) = &self.json {
-                std::fs::write(p, &json).map_err(|e| anyhow::anyhow!("--json {}: {e}", p.display()))?;
+                std::fs::write(p, &json)
+                    .map_err(|e| anyhow::anyhow!("--json {}: {e}", p.display()))?;
             }
             if let Some(p) = &self.markdown {
-                std::fs::write(p, &table).map_err(|e| anyhow::anyhow!("--markdown {}: {e}", p.display()))?;
+                std::fs::write(p, &table)
+                    .map_err(|e| anyhow::anyhow!("--markdown {}: {e}", p.display()))?;
             }
         }
         let failed: Vec<String> = report
             .cases
             .iter()
-            .filter_map(|c| c.error.as_ref().map(|e| format!("{} Hz {}: {e}", c.rate_hz, c.mode)))
+            .filter_map(|c| {
+                c.error
+                    .as_ref()
+                    .map(|e| format!("{} Hz {}: {e}", c.rate_hz, c.mode))
+            })
             .collect();
         if !failed.is_empty() {
-            anyhow::bail!("bench --live: {} of {total} case(s) failed: {}", failed.len(), failed.join("; "));
+            anyhow::bail!(
+                "bench --live: {} of {total} case(s) failed: {}",
+                failed.len(),
+                failed.join("; ")
+            );
         }
         Ok(())
     }

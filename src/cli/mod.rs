@@ -176,34 +176,95 @@ mod duration_flag_tests {
     /// One flag per command family takes a duration with its unit (and plain seconds).
     #[test]
     fn every_family_reads_durations_with_units() {
-        let Command::Up(a) = parse(&["up", "--duration", "5m"]) else { panic!() };
+        let Command::Up(a) = parse(&["up", "--duration", "5m"]) else {
+            panic!()
+        };
         assert_eq!(a.duration, Some(300.0));
-        let Command::Status(a) = parse(&["status", "--seconds", "250ms"]) else { panic!() };
+        let Command::Status(a) = parse(&["status", "--seconds", "250ms"]) else {
+            panic!()
+        };
         assert_eq!(a.seconds, 0.25);
-        let Command::Hz(a) = parse(&["hz", "hubwatch/tip", "--seconds", "1m30s"]) else { panic!() };
+        let Command::Hz(a) = parse(&["hz", "hubwatch/tip", "--seconds", "1m30s"]) else {
+            panic!()
+        };
         assert_eq!(a.seconds, Some(90.0));
-        let Command::Echo(a) = parse(&["echo", "hubwatch/tip", "--timeout-s", "2h"]) else { panic!() };
+        let Command::Echo(a) = parse(&["echo", "hubwatch/tip", "--timeout-s", "2h"]) else {
+            panic!()
+        };
         assert_eq!(a.timeout_s, 7200.0);
-        let Command::CheckSource(a) = parse(&["check-source", "hubwatch/accel/0", "--seconds", "10s"]) else { panic!() };
+        let Command::CheckSource(a) =
+            parse(&["check-source", "hubwatch/accel/0", "--seconds", "10s"])
+        else {
+            panic!()
+        };
         assert_eq!(a.seconds, 10.0);
-        let Command::Record(a) = parse(&["record", "--out", "x.mcap", "hubwatch/tip", "--duration", "1h"]) else { panic!() };
+        let Command::Record(a) = parse(&[
+            "record",
+            "--out",
+            "x.mcap",
+            "hubwatch/tip",
+            "--duration",
+            "1h",
+        ]) else {
+            panic!()
+        };
         assert_eq!(a.duration, Some(3600.0));
-        let Command::Replay(a) = parse(&["replay", "x.mcap", "--linger-s", "0", "--max-gap-s", "500ms"]) else { panic!() };
+        let Command::Replay(a) = parse(&[
+            "replay",
+            "x.mcap",
+            "--linger-s",
+            "0",
+            "--max-gap-s",
+            "500ms",
+        ]) else {
+            panic!()
+        };
         assert_eq!((a.linger_s, a.max_gap_s), (0.0, 0.5));
-        let Command::Simulate(SimulateCommand::Tip(a)) = parse(&["simulate", "tip", "--seconds", "2m", "--out", "x"]) else { panic!() };
+        let Command::Simulate(SimulateCommand::Tip(a)) =
+            parse(&["simulate", "tip", "--seconds", "2m", "--out", "x"])
+        else {
+            panic!()
+        };
         assert_eq!(a.seconds, 120.0);
-        let Command::Bench(a) = parse(&["bench", "--paced-s", "20s"]) else { panic!() };
+        let Command::Bench(a) = parse(&["bench", "--paced-s", "20s"]) else {
+            panic!()
+        };
         assert_eq!(a.paced_s, Some(20.0));
-        let Command::Bench(a) = parse(&["bench", "--live", "--seconds", "5s", "--rates", "1000,10000", "--modes", "spin,block"]) else { panic!() };
+        let Command::Bench(a) = parse(&[
+            "bench",
+            "--live",
+            "--seconds",
+            "5s",
+            "--rates",
+            "1000,10000",
+            "--modes",
+            "spin,block",
+        ]) else {
+            panic!()
+        };
         assert_eq!((a.seconds, a.rates.len(), a.modes.len()), (Some(5.0), 2, 2));
-        let Command::Fleet(fleet::FleetCommand::Simulate(a)) = parse(&["fleet", "simulate", "--hubs", "3", "--duration", "30s"]) else { panic!() };
+        let Command::Fleet(fleet::FleetCommand::Simulate(a)) =
+            parse(&["fleet", "simulate", "--hubs", "3", "--duration", "30s"])
+        else {
+            panic!()
+        };
         assert_eq!(a.duration, Some(30.0));
-        let Command::Top(a) = parse(&["top", "--once", "100x30", "--seconds", "1.5"]) else { panic!() };
+        let Command::Top(a) = parse(&["top", "--once", "100x30", "--seconds", "1.5"]) else {
+            panic!()
+        };
         assert_eq!(a.seconds, 1.5);
         // A bad one names the flag and the text.
-        let e = Cli::try_parse_from(["hubwatch", "status", "--seconds", "soon"]).unwrap_err().to_string();
-        assert!(e.contains("--seconds") && e.contains("`soon`: not a duration"), "{e}");
+        let e = Cli::try_parse_from(["hubwatch", "status", "--seconds", "soon"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--seconds") && e.contains("`soon`: not a duration"),
+            "{e}"
+        );
         assert!(Cli::try_parse_from(["hubwatch", "up", "--duration", "0s"]).is_err());
-        assert!(Cli::try_parse_from(["hubwatch", "bench", "--seconds", "5s"]).is_err(), "--seconds needs --live");
+        assert!(
+            Cli::try_parse_from(["hubwatch", "bench", "--seconds", "5s"]).is_err(),
+            "--seconds needs --live"
+        );
     }
 }

@@ -215,7 +215,9 @@ fn zenoh_side(
     let s = link.sent;
     tracing::info!(
         "gateway: {} messages ({} bytes) to zenoh, {} refused",
-        s.messages, s.bytes, s.errors
+        s.messages,
+        s.bytes,
+        s.errors
     );
     drop(link);
     let _ = session.close().wait();

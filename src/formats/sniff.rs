@@ -50,7 +50,9 @@ pub fn sniff_bytes(head: &[u8]) -> FileKind {
     if head.starts_with(MCAP_MAGIC) {
         return FileKind::Mcap;
     }
-    let Ok(text) = std::str::from_utf8(head).or_else(|e| std::str::from_utf8(&head[..e.valid_up_to()])) else {
+    let Ok(text) =
+        std::str::from_utf8(head).or_else(|e| std::str::from_utf8(&head[..e.valid_up_to()]))
+    else {
         return FileKind::Other;
     };
     for line in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
@@ -102,7 +104,9 @@ pub fn expect_for_replay(path: &Path, want: FileKind) -> Result<(), String> {
             want.describe()
         )),
         None if want == FileKind::Mcap
-            && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) =>
+            && path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("csv")) =>
         {
             Err(format!(
                 "{p} is a CSV file, not an MCAP recording: give accelerations with \
@@ -151,7 +155,10 @@ mod tests {
             sniff_bytes(b"# hubwatch sweep v1\n# bolt_id = 4\nfreq_hz,z_re_ohm,z_im_ohm\n"),
             FileKind::SweepCsv
         );
-        assert_eq!(sniff_bytes(b"freq_hz, z_re_ohm, z_im_ohm\n"), FileKind::SweepCsv);
+        assert_eq!(
+            sniff_bytes(b"freq_hz, z_re_ohm, z_im_ohm\n"),
+            FileKind::SweepCsv
+        );
         assert_eq!(sniff_bytes(b"a,b,c\n1,2,3\n"), FileKind::Other);
         assert_eq!(sniff_bytes(b""), FileKind::Other);
         assert_eq!(sniff_bytes(&[0xff, 0xfe, 0x00]), FileKind::Other);
@@ -169,19 +176,33 @@ mod tests {
         let odd = dir.path().join("odd.csv");
         std::fs::write(&odd, "a,b\n").unwrap();
         let e = expect_for_replay(&tip, FileKind::Mcap).unwrap_err();
-        assert!(e.contains("is a tip CSV, not an MCAP recording") && e.contains("--tip-csv"), "{e}");
+        assert!(
+            e.contains("is a tip CSV, not an MCAP recording") && e.contains("--tip-csv"),
+            "{e}"
+        );
         let e = expect_for_replay(&sweep, FileKind::Mcap).unwrap_err();
         assert!(e.contains("--sweep-csv"), "{e}");
         let e = expect_for_replay(&odd, FileKind::Mcap).unwrap_err();
         assert!(e.contains("--tip-csv") && e.contains("--sweep-csv"), "{e}");
         let e = expect_for_replay(&rec, FileKind::TipCsv).unwrap_err();
-        assert!(e.contains(&format!("`hubwatch replay {}`", rec.display())), "{e}");
+        assert!(
+            e.contains(&format!("`hubwatch replay {}`", rec.display())),
+            "{e}"
+        );
         let e = expect_for_replay(&tip, FileKind::SweepCsv).unwrap_err();
         assert!(e.contains("--tip-csv"), "{e}");
         assert!(expect_for_replay(&rec, FileKind::Mcap).is_ok());
         assert!(expect_for_replay(&dir.path().join("missing.mcap"), FileKind::Mcap).is_ok());
-        assert!(expect_csv(&rec, FileKind::TipCsv).unwrap_err().contains("MCAP recording"));
-        assert!(expect_csv(&sweep, FileKind::TipCsv).unwrap_err().contains("a sweep CSV"));
+        assert!(
+            expect_csv(&rec, FileKind::TipCsv)
+                .unwrap_err()
+                .contains("MCAP recording")
+        );
+        assert!(
+            expect_csv(&sweep, FileKind::TipCsv)
+                .unwrap_err()
+                .contains("a sweep CSV")
+        );
         assert!(expect_csv(&tip, FileKind::TipCsv).is_ok());
     }
 }

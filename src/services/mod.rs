@@ -103,10 +103,20 @@ pub fn service_main(
     tracing::debug!(
         "{binary} {}: configuration {}, prefix {}, name {}, wait {}",
         env!("CARGO_PKG_VERSION"),
-        cli.svc.config.as_ref().map_or("(embedded default)".to_string(), |p| p.display().to_string()),
-        cli.svc.prefix.as_deref().unwrap_or("(from the configuration)"),
+        cli.svc
+            .config
+            .as_ref()
+            .map_or("(embedded default)".to_string(), |p| p
+                .display()
+                .to_string()),
+        cli.svc
+            .prefix
+            .as_deref()
+            .unwrap_or("(from the configuration)"),
         cli.svc.name.as_deref().unwrap_or(default_name),
-        cli.svc.wait.map_or("(from the configuration)".to_string(), |w| w.to_string()),
+        cli.svc
+            .wait
+            .map_or("(from the configuration)".to_string(), |w| w.to_string()),
     );
     match cli.svc.resolve(default_name).and_then(|env| run(&env)) {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -40,7 +40,11 @@ pub fn render(prefix: &str, all: &[ServiceInfo]) -> String {
     ));
     for s in all {
         let (p, c, ty) = match s.pattern {
-            "event" => (count(s.notifiers), count(s.listeners), "(notifiers / listeners)".to_string()),
+            "event" => (
+                count(s.notifiers),
+                count(s.listeners),
+                "(notifiers / listeners)".to_string(),
+            ),
             _ => {
                 let mut ty = s.payload_type.clone().unwrap_or_default();
                 if s.slice == Some(true) {

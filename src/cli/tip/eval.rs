@@ -11,9 +11,7 @@ use crate::model::InputHold;
 use crate::model::analytic::ConvergenceTable;
 use crate::plot::tip as plots;
 use crate::sim::tip::Hold;
-use crate::sim::tip::matrix::{
-    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps,
-};
+use crate::sim::tip::matrix::{FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps};
 use crate::sim::tip::sensitivity::{FilterSensitivity, sensitivity};
 use crate::sim::tip::targets::{Metric, SeedStat, check_targets};
 

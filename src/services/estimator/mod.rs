@@ -42,7 +42,8 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let (name, w) = (&env.name, env.wait);
     tracing::info!(
         "{name}: {} filter on {} at {rate} Hz, wait {w}, reading {accel_name}",
-        cfg.tip.filter, cfg.tip.preset
+        cfg.tip.filter,
+        cfg.tip.preset
     );
     let inputs = Inputs::new().with(&sub);
     run_loop(&node, env.wait, &inputs, HEARTBEAT_PERIOD, |wake| {
@@ -78,7 +79,13 @@ pub fn run(env: &ServiceEnv) -> anyhow::Result<()> {
     let (c, p) = (hb.counters, hb.total.percentiles());
     tracing::info!(
         "{name}: stopping; {} received, {} published, {} lost, {} invalid; acq→est p50 {} ns p99 {} ns max {} ns",
-        c.received, c.published, c.dropped, c.invalid, p.p50_ns, p.p99_ns, p.max_ns
+        c.received,
+        c.published,
+        c.dropped,
+        c.invalid,
+        p.p50_ns,
+        p.p99_ns,
+        p.max_ns
     );
     Ok(())
 }
