@@ -46,7 +46,7 @@ fn estimator_stderr(log: &[(&str, &str)]) -> String {
     let p = TestPrefix::new();
     let s = Scratch::new(&p);
     let cfg = s.write("cfg.toml", "");
-    let mut e = estimator(&p, &cfg, log);
+    let e = estimator(&p, &cfg, log);
     let up = wait_until(Duration::from_secs(20), || {
         hubwatch::transport::cleanup::alive_node_names(&p.prefix)
             .is_ok_and(|n| n.iter().any(|n| n == "estimator"))
