@@ -2,60 +2,21 @@
 //! shipped calibration classifies the CX-100 scenario and regenerates from its documented
 //! command, and the bolt commands work end to end through the real binary.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicU32, Ordering};
+
+mod alloc_support;
+use alloc_support::allocations_during;
 
 use hubwatch::bolts::{BoltClassifier, BoltStatusCode, Calibration, ClassifierConfig};
 use hubwatch::impedance::{EstimatorConfig, MAX_SWEEP_POINTS, SweepBuffer};
 use hubwatch::sim::bolts::hub::{HubScenario, HubScenarioConfig};
 
-/// Counts the allocations of the thread that asked for counting (tests run in parallel
-/// threads; only the measured thread's own allocations are counted).
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls. The thread-locals
-// are const-initialised `Cell`s without destructors, so touching them never allocates.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = COUNTING.try_with(|c| {
-            if c.get() {
-                let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
-            }
-        });
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations made by this thread while `f` runs.
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCS.with(Cell::get);
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCS.with(Cell::get) - before
-}
-
 #[test]
 fn counting_sees_an_allocation() {
     // The counter itself must work, or the zero below means nothing.
-    let n = allocations_during(|| drop(std::hint::black_box(vec![1u8; 64])));
-    assert_eq!(n, 1);
+    alloc_support::assert_counter_sees_an_allocation();
 }
 
 #[test]
@@ -74,7 +35,7 @@ fn live_path_is_allocation_free_and_scenario_reads_right() {
     let mut buf = SweepBuffer::with_capacity(MAX_SWEEP_POINTS);
     let ids = hub.bolt_ids().to_vec();
     let mut wrong = 0;
-    let allocs = allocations_during(|| {
+    let (allocs, ()) = allocations_during(|| {
         for k in 0..40u32 {
             // 0, 6, …, 234 s: tight, bolt 4 loose, bolts 4 and 9 loose, retightened.
             let t_s = 6.0 * f64::from(k);

@@ -1,10 +1,10 @@
 //! The service cores allocate nothing per message: `EstimatorCore::on_sample` and
 //! `ClassifierCore::on_sweep` over the recorded inputs of `tests/data/cores/` (gaps, a filter
-//! restart, every kind of invalid message, restarted and rebased sources), counted by a
-//! global allocator. This binary holds one test, so no other thread allocates while counting.
+//! restart, every kind of invalid message, restarted and rebased sources), counted by an
+//! allocator that counts the measuring thread only (tests/alloc_support).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod alloc_support;
+use alloc_support::allocations_during;
 
 use hubwatch::bolts::{BoltClassifier, Calibration};
 use hubwatch::config::Config;
@@ -12,31 +12,6 @@ use hubwatch::contract::{AccelSample, ImpedancePoint, SweepHeader};
 use hubwatch::kalman::{self, TipFilterConfig};
 use hubwatch::services::classifier::{ClassifierCore, ClassifierSetup};
 use hubwatch::services::estimator::{EstimatorCore, EstimatorSetup, Outcome};
-
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 fn rows(name: &str) -> Vec<Vec<String>> {
     let path = format!("{}/tests/data/cores/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -126,20 +101,21 @@ fn the_cores_allocate_nothing_per_message() {
     };
     let mut cls = ClassifierCore::new(csetup, clf, &[1, 4, 9], 0);
 
-    let before = ALLOCS.load(Ordering::Relaxed);
+    alloc_support::assert_counter_sees_an_allocation();
     let mut published = 0u64;
-    for (s, origin, now) in &samples {
-        if let Outcome::Estimate(e) = est.on_sample(s, *origin, *now) {
-            published += u64::from(e.deflection_m.is_finite());
-        }
-    }
     let mut statuses = 0u64;
-    for (bolt, origin, now, h, pts) in &sweeps {
-        let s = cls.on_sweep(*bolt, h, pts, *origin, *now);
-        statuses += u64::from(s.bolt_id != 0);
-    }
-    let after = ALLOCS.load(Ordering::Relaxed);
-    assert_eq!(after - before, 0, "allocations in on_sample / on_sweep");
+    let (allocs, ()) = allocations_during(|| {
+        for (s, origin, now) in &samples {
+            if let Outcome::Estimate(e) = est.on_sample(s, *origin, *now) {
+                published += u64::from(e.deflection_m.is_finite());
+            }
+        }
+        for (bolt, origin, now, h, pts) in &sweeps {
+            let s = cls.on_sweep(*bolt, h, pts, *origin, *now);
+            statuses += u64::from(s.bolt_id != 0);
+        }
+    });
+    assert_eq!(allocs, 0, "allocations in on_sample / on_sweep");
     // The loops did the work: every estimate finite, a status per sweep.
     assert_eq!(published, est.counters().published);
     assert_eq!(est.counters().received, samples.len() as u64);
