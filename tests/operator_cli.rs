@@ -155,6 +155,14 @@ fn list_shows_the_services_of_a_running_set() {
         find(&all, "hubwatch/stats", "publish-subscribe")
             .is_some_and(|s| s["publishers"] == 3 && s["subscribers"] == 1)
             && find(&all, "hubwatch/tip", "publish-subscribe").is_some_and(|s| s["publishers"] == 1)
+            && find(&all, "hubwatch/accel/0", "publish-subscribe")
+                .is_some_and(|s| s["subscribers"] == 1)
+            // The classifier subscribes to the six bolts' sweeps one after the other.
+            && [1, 4, 6, 9, 12, 14].iter().all(|b| {
+                let name = format!("hubwatch/impedance/{b}");
+                find(&all, &name, "publish-subscribe").is_some_and(|s| s["subscribers"] == 1)
+                    && find(&all, &name, "event").is_some_and(|s| s["listeners"] == 1)
+            })
     });
     assert!(ready, "{all:#?}");
     let accel = find(&all, "hubwatch/accel/0", "publish-subscribe").unwrap();
