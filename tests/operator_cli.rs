@@ -70,14 +70,14 @@ fn a_service_logs_at_the_level_hubwatch_log_asks_for() {
     assert!(
         debug
             .lines()
-            .any(|l| l.contains(" INFO estimator: stopping;")),
+            .any(|l| l.contains("INFO estimator: stopping;")),
         "{debug}"
     );
     let warn = estimator_stderr(&[("HUBWATCH_LOG", "warn")]);
     assert!(!warn.contains("DEBUG") && !warn.contains("INFO"), "{warn}");
     // Default: info, no debug.
     let default = estimator_stderr(&[]);
-    assert!(default.contains(" INFO estimator: stopping;"), "{default}");
+    assert!(default.contains("INFO estimator: stopping;"), "{default}");
     assert!(!default.contains("DEBUG"), "{default}");
 }
 

@@ -4,7 +4,13 @@
 //! and the dashboard's log pane, so they carry the level but no clock of their own. Logging is
 //! for start, stop, state changes and failures: never per sample.
 
+use std::fmt;
+
+use tracing::{Event, Subscriber};
 use tracing_subscriber::EnvFilter;
+use tracing_subscriber::fmt::format::Writer;
+use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
+use tracing_subscriber::registry::LookupSpan;
 
 /// The variable read first for the filter.
 pub const LOG_VAR: &str = "HUBWATCH_LOG";
@@ -23,6 +29,27 @@ fn filter_text() -> (String, Option<&'static str>) {
     ("info".to_string(), None)
 }
 
+/// One line per event: `LEVEL message fields`, no padding, no clock, no target (the launcher
+/// stamps each line and knows the process).
+struct Line;
+
+impl<S, N> FormatEvent<S, N> for Line
+where
+    S: Subscriber + for<'a> LookupSpan<'a>,
+    N: for<'a> FormatFields<'a> + 'static,
+{
+    fn format_event(
+        &self,
+        ctx: &FmtContext<'_, S, N>,
+        mut w: Writer<'_>,
+        event: &Event<'_>,
+    ) -> fmt::Result {
+        write!(w, "{} ", event.metadata().level())?;
+        ctx.field_format().format_fields(w.by_ref(), event)?;
+        writeln!(w)
+    }
+}
+
 /// Installs the stderr subscriber once for this process; a second call does nothing. A filter
 /// that does not parse is reported (naming the variable) and `info` is used instead.
 pub fn init() {
@@ -34,9 +61,7 @@ pub fn init() {
     let ok = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
-        .with_target(false)
-        .with_ansi(false)
-        .without_time()
+        .event_format(Line)
         .try_init()
         .is_ok();
     if ok && let (Some(e), Some(var)) = (bad, var) {
@@ -46,7 +71,13 @@ pub fn init() {
 
 #[cfg(test)]
 mod tests {
+    use std::fmt;
+
+    use tracing::{Event, Subscriber};
     use tracing_subscriber::EnvFilter;
+    use tracing_subscriber::fmt::format::Writer;
+    use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
+    use tracing_subscriber::registry::LookupSpan;
 
     #[test]
     fn the_documented_filters_parse() {
