@@ -71,13 +71,7 @@ pub fn init() {
 
 #[cfg(test)]
 mod tests {
-    use std::fmt;
-
-    use tracing::{Event, Subscriber};
     use tracing_subscriber::EnvFilter;
-    use tracing_subscriber::fmt::format::Writer;
-    use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
-    use tracing_subscriber::registry::LookupSpan;
 
     #[test]
     fn the_documented_filters_parse() {
