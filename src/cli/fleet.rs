@@ -1,29 +1,34 @@
-//! `hubwatch fleet …`: the wind farm on Zenoh — a site router, the fleet's status and live
-//! watch, raw data on demand into an MCAP file, and the N-hub simulation. What each computes
-//! is in [`crate::fleet`]; this file parses, calls and prints.
+//! `hubwatch fleet …`: the wind farm on Zenoh — a site router, its access-control file, the
+//! fleet's status and live watch, raw data on demand into an MCAP file, the N-hub simulation
+//! and the scale bench. What each computes is in [`crate::fleet`]; this file parses, calls and
+//! prints.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
 
-use crate::fleet::client::{Fleet, query_raw, write_mcap};
+use crate::fleet::client::{Fleet, query_to_mcap};
 use crate::fleet::keys::HubId;
-use crate::fleet::session::{Endpoints, open};
-use crate::fleet::simulate::{self, SimulateOptions, stop_flag};
+use crate::fleet::session::{Endpoints, run_router};
+use crate::fleet::simulate::{self, SimulateOptions, stop_flag, synthetic_ids};
 use crate::fleet::synth::{Loosen, SynthPlan};
-use crate::fleet::view::{Event, FleetView};
+use crate::fleet::text::hubs_table;
+use crate::fleet::watch::{WatchOptions, watch};
+use crate::latency::now_ns;
+use crate::plot::fleet::ScalePoint;
 
 /// `hubwatch fleet …`
 #[derive(Debug, Subcommand)]
 pub enum FleetCommand {
     /// Run a Zenoh router for a site (the zenoh crate in router mode).
     Router(RouterArgs),
+    /// Print the router's access-control file for a site's hubs and fleet clients.
+    Acl(AclArgs),
     /// Every hub once: alive, lights, tip window, process health, open alarms.
     Status(StatusArgs),
-    /// The fleet live: alarms and liveliness as they happen, the hubs every few seconds.
+    /// The fleet live: a screen on a terminal (q quits), plain lines otherwise.
     Watch(WatchArgs),
     /// Raw acceleration of one hub's last seconds into an MCAP file that `replay` accepts.
     Query(QueryArgs),
@@ -31,6 +36,8 @@ pub enum FleetCommand {
     Simulate(SimulateArgs),
     /// The scale table: router, simulator and a fleet client per hub count, measured here.
     Bench(BenchArgs),
+    /// The scale figure (latency and bytes/s per hub against the hub count) from `bench --json`.
+    Plot(PlotArgs),
 }
 
 /// `hubwatch fleet bench`
@@ -55,18 +62,53 @@ impl BenchArgs {
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         check_secs("--seconds", self.seconds)?;
         let exe = std::env::current_exe()?;
-        let mut rows = Vec::new();
-        for &n in &self.hubs {
-            anyhow::ensure!(n > 0, "--hubs: counts must be positive");
-            let r = crate::fleet::bench::measure(&exe, n, self.seconds)?;
-            eprintln!("fleet bench: {n} hubs measured");
-            rows.push(r);
-        }
+        let rows = crate::fleet::bench::measure_all(&exe, &self.hubs, self.seconds, |r| {
+            eprintln!("fleet bench: {} hubs measured", r.hubs);
+        })?;
         if self.json {
             writeln!(out, "{}", serde_json::to_string_pretty(&rows)?)?;
         } else {
             write!(out, "{}", crate::fleet::bench::markdown(&rows))?;
         }
+        Ok(())
+    }
+}
+
+/// `hubwatch fleet plot`
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The rows of `hubwatch fleet bench --json`.
+    pub bench_json: PathBuf,
+    /// The directory the figure goes to.
+    #[arg(long, default_value = "docs/figures")]
+    pub out: PathBuf,
+}
+
+impl PlotArgs {
+    /// Draws the figure.
+    ///
+    /// # Errors
+    /// An unreadable or malformed file, a figure that cannot be written.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let p = &self.bench_json;
+        let text = std::fs::read_to_string(p)
+            .map_err(|e| anyhow::anyhow!("reading {}: {e}", p.display()))?;
+        let rows: Vec<crate::fleet::bench::BenchRow> = serde_json::from_str(&text).map_err(|e| {
+            anyhow::anyhow!("{}: not the rows of `fleet bench --json`: {e}", p.display())
+        })?;
+        let pts: Vec<ScalePoint> = rows
+            .iter()
+            .map(|r| ScalePoint {
+                hubs: r.hubs,
+                tip_p50_ms: r.tip_p50_ms,
+                tip_p99_ms: r.tip_p99_ms,
+                alarm_p50_ms: r.alarm_p50_ms,
+                alarm_p99_ms: r.alarm_p99_ms,
+                bytes_per_s_per_hub: r.bytes_per_s_per_hub,
+            })
+            .collect();
+        let f = crate::plot::fleet::scale(&self.out, &pts)?;
+        writeln!(out, "{}", f.display())?;
         Ok(())
     }
 }
@@ -77,7 +119,7 @@ pub struct ConnectArgs {
     /// Router endpoint (tcp/HOST:PORT or tls/HOST:PORT).
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     pub connect: String,
-    /// TLS: the CA certificate (PEM).
+    /// TLS: the CA certificate that signed the router's (PEM).
     #[arg(long)]
     pub tls_ca: Option<String>,
     /// TLS: this client's certificate (PEM, mutual TLS).
@@ -93,6 +135,9 @@ impl ConnectArgs {
         if let Some(why) = crate::config::fleet::endpoint_error(&self.connect) {
             anyhow::bail!("--connect {}: {why}", self.connect);
         }
+        if self.connect.starts_with("tls/") && self.tls_ca.is_none() {
+            anyhow::bail!("--connect {}: a tls/ endpoint needs --tls-ca", self.connect);
+        }
         Ok(Endpoints {
             connect: vec![self.connect.clone()],
             tls_root_ca: self.tls_ca.clone(),
@@ -106,19 +151,20 @@ impl ConnectArgs {
 /// `hubwatch fleet router`
 #[derive(Debug, Args)]
 pub struct RouterArgs {
-    /// Endpoint to listen on; repeatable.
+    /// Endpoint to listen on (tcp/HOST:PORT or tls/HOST:PORT); repeatable.
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     pub listen: Vec<String>,
     /// TLS: the CA certificate that signs the clients' certificates (PEM).
     #[arg(long)]
     pub tls_ca: Option<String>,
-    /// TLS: the router's certificate (PEM); with it, clients must present one too (mutual TLS).
+    /// TLS: the router's certificate (PEM); with --tls-ca, clients must present one signed by
+    /// that CA (mutual TLS).
     #[arg(long, requires = "tls_key")]
     pub tls_cert: Option<String>,
     /// TLS: the router's key (PEM).
     #[arg(long, requires = "tls_cert")]
     pub tls_key: Option<String>,
-    /// Zenoh access-control file (JSON5: the `access_control` object); docs/scale-out.md.
+    /// Zenoh access-control file (JSON5: the `access_control` object; `fleet acl` writes one).
     #[arg(long)]
     pub acl: Option<String>,
 }
@@ -133,6 +179,9 @@ impl RouterArgs {
             if let Some(why) = crate::config::fleet::endpoint_error(e) {
                 anyhow::bail!("--listen {e}: {why}");
             }
+            if e.starts_with("tls/") && self.tls_cert.is_none() {
+                anyhow::bail!("--listen {e}: a tls/ endpoint needs --tls-cert and --tls-key");
+            }
         }
         let ends = Endpoints {
             listen: self.listen.clone(),
@@ -143,14 +192,53 @@ impl RouterArgs {
             ..Default::default()
         };
         let stop = stop_flag()?;
-        let session = open("router", &ends)?;
-        writeln!(out, "fleet router: listening on {}", self.listen.join(", "))?;
-        out.flush()?;
-        while !stop.load(Ordering::Relaxed) {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let _ = zenoh::Wait::wait(session.close());
+        let mut said = Ok(());
+        run_router(&ends, &stop, || {
+            said = writeln!(out, "fleet router: listening on {}", self.listen.join(", "))
+                .and_then(|()| out.flush());
+        })?;
+        said?;
         writeln!(out, "fleet router: stopped")?;
+        Ok(())
+    }
+}
+
+/// `hubwatch fleet acl`
+#[derive(Debug, Args)]
+pub struct AclArgs {
+    /// The site.
+    #[arg(long)]
+    pub site: String,
+    /// The site's hubs, comma-separated (their certificates' common names are HUB.SITE).
+    #[arg(long, value_delimiter = ',')]
+    pub hubs: Vec<String>,
+    /// Also the N synthetic hubs of `fleet simulate` (syn-000, syn-001, …).
+    #[arg(long, default_value_t = 0)]
+    pub synthetic: usize,
+    /// Common names of the fleet clients' certificates (may subscribe and query, not publish).
+    #[arg(long, value_delimiter = ',', default_value = "fleet")]
+    pub clients: Vec<String>,
+}
+
+impl AclArgs {
+    /// Prints the file.
+    ///
+    /// # Errors
+    /// A site or hub name that is not one key chunk.
+    pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
+        let chunk = |flag: &str, n: &str| match crate::config::fleet::chunk_error(n) {
+            Some(why) => Err(anyhow::anyhow!("{flag} {n}: {why}")),
+            None => Ok(()),
+        };
+        chunk("--site", &self.site)?;
+        let mut ids = Vec::new();
+        for h in &self.hubs {
+            chunk("--hubs", h)?;
+            ids.push(HubId::new(&self.site, h));
+        }
+        ids.extend(synthetic_ids(&self.site, self.synthetic));
+        anyhow::ensure!(!ids.is_empty(), "give --hubs or --synthetic");
+        write!(out, "{}", crate::fleet::acl::file_text(&ids, &self.clients))?;
         Ok(())
     }
 }
@@ -166,49 +254,6 @@ pub struct StatusArgs {
     /// Print the view as JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-fn text(v: &FleetView, out: &mut dyn Write) -> std::io::Result<()> {
-    writeln!(
-        out,
-        "{:<24} {:<5} {:<28} {:>9} {:>6} {:>5}",
-        "hub", "alive", "lights", "peak m", "procs", "alarms"
-    )?;
-    for (name, h) in &v.hubs {
-        let lights: Vec<String> = h
-            .lights
-            .iter()
-            .map(|(b, l)| format!("{b}:{}", &l.light[..1]))
-            .collect();
-        let peak = h
-            .tip
-            .map_or("-".to_string(), |t| format!("{:.3}", t.peak_m));
-        let stale = h.processes.values().filter(|p| p.stale).count();
-        let procs = format!("{}{}", h.processes.len(), if stale > 0 { "!" } else { "" });
-        writeln!(
-            out,
-            "{:<24} {:<5} {:<28} {:>9} {:>6} {:>5}",
-            name,
-            if h.alive { "yes" } else { "no" },
-            lights.join(" "),
-            peak,
-            procs,
-            h.open_alarms.len()
-        )?;
-        for a in &h.open_alarms {
-            let subject = if a.name.is_empty() {
-                format!("bolt {}", a.alarm.subject)
-            } else {
-                a.name.clone()
-            };
-            writeln!(
-                out,
-                "    alarm #{} {} {} (severity {})",
-                a.alarm.seq, a.kind, subject, a.alarm.severity
-            )?;
-        }
-    }
-    Ok(())
 }
 
 fn check_secs(flag: &str, s: f64) -> anyhow::Result<()> {
@@ -233,7 +278,7 @@ impl StatusArgs {
         if self.json {
             writeln!(out, "{}", f.view.to_json())?;
         } else {
-            text(&f.view, out)?;
+            write!(out, "{}", hubs_table(&f.view, now_ns()))?;
         }
         Ok(())
     }
@@ -247,37 +292,19 @@ pub struct WatchArgs {
     /// One JSON object per line (alarms, liveliness, and the view every `--every` s).
     #[arg(long)]
     pub json: bool,
-    /// Print the hubs this often, s.
+    /// Plain lines even on a terminal.
+    #[arg(long)]
+    pub plain: bool,
+    /// Print the hubs this often (plain lines), s.
     #[arg(long, default_value_t = 2.0)]
     pub every: f64,
-    /// Stop after this long, s (default: until Ctrl-C).
+    /// Stop after this long, s (default: until q or Ctrl-C).
     #[arg(long)]
     pub duration: Option<f64>,
 }
 
-fn event_line(v: &FleetView, ev: &Event, json: bool) -> Option<String> {
-    let Event::Alarm(id, a, dup) = ev else {
-        return None;
-    };
-    let kind = crate::contract::alarm_kind::name(a.kind);
-    if json {
-        let j = serde_json::json!({
-            "event": "alarm", "hub": id.to_string(), "seq": a.seq, "run_ns": a.run_ns,
-            "kind": kind, "subject": a.subject, "value": a.value, "name": a.name_str(),
-            "t_ns": a.t_ns, "t_pub_ns": a.t_pub_ns,
-            "duplicate": dup, "alive": v.hubs.get(&id.to_string()).is_some_and(|h| h.alive),
-        });
-        return Some(j.to_string());
-    }
-    let d = if *dup { " (again)" } else { "" };
-    Some(format!(
-        "alarm {id} #{} {kind} subject {} value {}{d}",
-        a.seq, a.subject, a.value
-    ))
-}
-
 impl WatchArgs {
-    /// Prints alarms and liveliness changes as they come, the hubs every `--every` s.
+    /// Watches: the screen on a terminal, lines otherwise.
     ///
     /// # Errors
     /// No router reachable, or output failures.
@@ -288,38 +315,14 @@ impl WatchArgs {
         }
         let stop = stop_flag()?;
         let mut f = Fleet::connect(&self.conn.endpoints()?)?;
-        let start = Instant::now();
-        let end = self.duration.map(|d| start + Duration::from_secs_f64(d));
-        let mut alive: std::collections::BTreeMap<String, bool> = Default::default();
-        while !stop.load(Ordering::Relaxed) && end.is_none_or(|e| Instant::now() < e) {
-            let until = Instant::now() + Duration::from_secs_f64(self.every);
-            let mut lines = Vec::new();
-            f.pump(until, |v, ev| {
-                lines.extend(event_line(v, ev, self.json));
-                for (k, h) in &v.hubs {
-                    if alive.insert(k.clone(), h.alive) != Some(h.alive) {
-                        lines.push(if self.json {
-                            serde_json::json!({"event": "alive", "hub": k, "alive": h.alive})
-                                .to_string()
-                        } else {
-                            format!("hub {k} {}", if h.alive { "up" } else { "gone" })
-                        });
-                    }
-                }
-                // Flush per event so a reader sees it at once.
-            });
-            for l in lines {
-                writeln!(out, "{l}")?;
-            }
-            if self.json {
-                let j = serde_json::json!({"event": "view", "view": &f.view});
-                writeln!(out, "{j}")?;
-            } else {
-                text(&f.view, out)?;
-            }
-            out.flush()?;
-        }
-        Ok(())
+        let o = WatchOptions {
+            json: self.json,
+            every_s: self.every,
+            duration_s: self.duration,
+            screen: !self.json && !self.plain && std::io::stdout().is_terminal(),
+            title: self.conn.connect.clone(),
+        };
+        watch(&mut f, &o, &stop, out)
     }
 }
 
@@ -354,23 +357,18 @@ impl QueryArgs {
             .ok_or_else(|| anyhow::anyhow!("{}: write SITE/HUB (A–Z, a–z, 0–9, _, -)", self.hub))?;
         check_secs("--seconds", self.seconds)?;
         check_secs("--timeout", self.timeout)?;
-        let session = open("client", &self.conn.endpoints()?)?;
         let t = Duration::from_secs_f64(self.timeout);
-        let samples = query_raw(&session, &id, self.sensor, self.seconds, t)?;
-        write_mcap(&self.out, self.sensor, &samples)?;
-        let span = match (samples.first(), samples.last()) {
-            (Some(a), Some(b)) => (b.t_acq_ns - a.t_acq_ns) as f64 * 1e-9,
-            _ => 0.0,
-        };
+        let ends = self.conn.endpoints()?;
+        let r = query_to_mcap(&ends, &id, self.sensor, self.seconds, t, &self.out)?;
         writeln!(
             out,
-            "{}: {} samples of {id} sensor {} ({span:.3} s) → {}",
+            "{}: {} samples of {id} sensor {} ({:.3} s) → {}",
             self.hub,
-            samples.len(),
+            r.samples,
             self.sensor,
+            r.span_s,
             self.out.display()
         )?;
-        let _ = zenoh::Wait::wait(session.close());
         Ok(())
     }
 }
@@ -416,31 +414,20 @@ impl SimulateArgs {
         if let Some(d) = self.duration {
             check_secs("--duration", d)?;
         }
-        let fleet = crate::config::FleetConfig::default();
         let o = SimulateOptions {
             hubs: self.hubs,
             real: self.real,
             site: self.site.clone(),
             ends: self.conn.endpoints()?,
             duration_s: self.duration,
-            plan: SynthPlan {
-                rate_hz: crate::config::StreamConfig::default().accel_rate_hz,
-                summary_period_s: fleet.summary_period_s,
-                bolts_every_s: fleet.bolts_every_s,
-                stats_period_s: fleet.stats_period_s,
-                ring_s: fleet.raw_ring_s,
-                loosen: self.loosen.clone(),
-                flap_s: self.flap,
-                seed: self.seed,
-            },
+            plan: SynthPlan::with_defaults(self.loosen.clone(), self.flap, self.seed),
             exe: std::env::current_exe()?,
             dir: simulate::default_dir(),
         };
         let stop = stop_flag()?;
         let r = simulate::simulate(&o, &stop);
         simulate::remove_dir(&o.dir);
-        let r = r?;
-        writeln!(out, "{}", serde_json::to_string(&r)?)?;
+        writeln!(out, "{}", serde_json::to_string(&r?)?)?;
         Ok(())
     }
 }
@@ -453,11 +440,13 @@ impl FleetCommand {
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         match self {
             FleetCommand::Router(a) => a.run(out),
+            FleetCommand::Acl(a) => a.run(out),
             FleetCommand::Status(a) => a.run(out),
             FleetCommand::Watch(a) => a.run(out),
             FleetCommand::Query(a) => a.run(out),
             FleetCommand::Simulate(a) => a.run(out),
             FleetCommand::Bench(a) => a.run(out),
+            FleetCommand::Plot(a) => a.run(out),
         }
     }
 }

@@ -16,7 +16,7 @@ use super::client::Fleet;
 use super::session::Endpoints;
 
 /// One row of the table.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct BenchRow {
     /// Hubs simulated.
     pub hubs: usize,
@@ -104,6 +104,26 @@ fn cpu_s(pid: u32) -> f64 {
 
 fn ms(h: &crate::latency::LatencyHistogram, q: f64) -> f64 {
     h.quantile_ns(q) as f64 / 1e6
+}
+
+/// Measures every count of `counts` in turn, calling `done` after each.
+///
+/// # Errors
+/// A count of 0, or one that could not be measured.
+pub fn measure_all(
+    exe: &Path,
+    counts: &[usize],
+    seconds: f64,
+    mut done: impl FnMut(&BenchRow),
+) -> anyhow::Result<Vec<BenchRow>> {
+    let mut rows = Vec::with_capacity(counts.len());
+    for &n in counts {
+        anyhow::ensure!(n > 0, "--hubs: counts must be positive, got {n}");
+        let r = measure(exe, n, seconds)?;
+        done(&r);
+        rows.push(r);
+    }
+    Ok(rows)
 }
 
 /// Measures one hub count.

@@ -230,6 +230,42 @@ pub fn query_raw(
     }
 }
 
+/// What [`query_to_mcap`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QueryResult {
+    /// Samples written.
+    pub samples: usize,
+    /// From the first to the last sample's stamp, s.
+    pub span_s: f64,
+}
+
+/// Connects, asks hub `id` for `seconds` of sensor `sensor` and writes them to `out`.
+///
+/// # Errors
+/// As [`open`], [`query_raw`] and [`write_mcap`].
+pub fn query_to_mcap(
+    ends: &Endpoints,
+    id: &HubId,
+    sensor: u32,
+    seconds: f64,
+    timeout: Duration,
+    out: &Path,
+) -> anyhow::Result<QueryResult> {
+    let session = open("client", ends)?;
+    let samples = query_raw(&session, id, sensor, seconds, timeout);
+    let _ = session.close().wait();
+    let samples = samples?;
+    write_mcap(out, sensor, &samples)?;
+    let span_s = match (samples.first(), samples.last()) {
+        (Some(a), Some(b)) => b.t_acq_ns.saturating_sub(a.t_acq_ns) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    Ok(QueryResult {
+        samples: samples.len(),
+        span_s,
+    })
+}
+
 /// Writes raw samples as an MCAP recording of `hubwatch/accel/<sensor>` (what `replay` reads).
 ///
 /// # Errors

@@ -9,13 +9,16 @@
 //! - [`ring`], [`summary`], [`alarms`]: the gateway's pure parts (raw ring, tip windows, alarm
 //!   decisions);
 //! - [`session`]: Zenoh sessions (client, router, TLS, access control);
+//! - [`acl`]: the site router's access control, generated from the hubs and clients;
 //! - [`hub`]: one hub's publishers, liveliness token and queryables;
 //! - [`gateway`]: `hubwatch-gateway` — iceoryx2 in, Zenoh out, never blocking the set;
 //! - [`view`]: the pure [`view::FleetView`] (JSON for `fleet status` and a web server);
-//! - [`client`]: the fleet side — status, watch, raw query to MCAP;
+//! - [`client`]: the fleet side — status, raw query to MCAP;
+//! - [`text`], [`tui`], [`watch`]: the view in words, on a terminal screen, and `fleet watch`;
 //! - [`synth`], [`simulate`]: synthetic hubs and `fleet simulate` (real sets too);
 //! - [`bench`]: `fleet bench`, the scale table.
 
+pub mod acl;
 pub mod alarms;
 pub mod bench;
 pub mod client;
@@ -27,5 +30,8 @@ pub mod session;
 pub mod simulate;
 pub mod summary;
 pub mod synth;
+pub mod text;
+pub mod tui;
 pub mod view;
+pub mod watch;
 pub mod wire;

@@ -109,6 +109,15 @@ pub fn config(mode: &'static str, e: &Endpoints) -> Result<zenoh::Config, Sessio
         "{period_init_ms: 500, period_max_ms: 1000, period_increase_factor: 2.0}",
     )?;
     let s = |p: &str| serde_json::to_string(p).unwrap_or_default();
+    for (what, f) in [
+        ("TLS CA certificate", &e.tls_root_ca),
+        ("TLS certificate", &e.tls_cert),
+        ("TLS private key", &e.tls_key),
+    ] {
+        if let Some(f) = f {
+            readable(what, f)?;
+        }
+    }
     if let Some(ca) = &e.tls_root_ca {
         set(&mut c, "transport/link/tls/root_ca_certificate", &s(ca))?;
     }
@@ -132,6 +141,31 @@ pub fn config(mode: &'static str, e: &Endpoints) -> Result<zenoh::Config, Sessio
     Ok(c)
 }
 
+fn readable(what: &str, path: &str) -> Result<(), SessionError> {
+    std::fs::File::open(path)
+        .map(drop)
+        .map_err(|err| SessionError::File {
+            path: format!("{what} {path}"),
+            why: err.to_string(),
+        })
+}
+
+/// What to add to Zenoh's reason when a client could not open: a TLS endpoint without our own
+/// certificate is refused by a router that requires mutual TLS, and Zenoh only says it could
+/// not connect.
+fn hint(mode: &str, e: &Endpoints) -> &'static str {
+    let tls = e.connect.iter().any(|c| c.starts_with("tls/"));
+    if mode != "client" || !tls {
+        ""
+    } else if e.tls_cert.is_none() {
+        " (no client certificate given: a router with mutual TLS refuses the connection; \
+         pass --tls-cert/--tls-key or [fleet] tls_cert/tls_key)"
+    } else {
+        " (check that the router's certificate is signed by the CA given, names the host \
+         connected to, and that the router's CA signed ours)"
+    }
+}
+
 /// Opens a session once.
 ///
 /// # Errors
@@ -145,7 +179,7 @@ pub fn open(mode: &'static str, e: &Endpoints) -> Result<Session, SessionError> 
         } else {
             e.connect.join(",")
         },
-        why: why.to_string(),
+        why: format!("{why}{}", hint(mode, e)),
     })
 }
 
@@ -176,4 +210,22 @@ pub fn open_client_retrying(
         }
         std::thread::sleep(retry);
     }
+}
+
+/// Runs a router on `e` until `stop`; `listening` is called once it listens.
+///
+/// # Errors
+/// As [`open`]: a port in use, unreadable TLS or ACL files, an ACL Zenoh refuses.
+pub fn run_router(
+    e: &Endpoints,
+    stop: &std::sync::atomic::AtomicBool,
+    listening: impl FnOnce(),
+) -> Result<(), SessionError> {
+    let session = open("router", e)?;
+    listening();
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = session.close().wait();
+    Ok(())
 }

@@ -76,8 +76,19 @@ impl Drop for RealSet {
 pub fn real_set_toml(k: usize, site: &str, ends: &Endpoints) -> String {
     let connect = serde_json::to_string(&ends.connect).unwrap_or_default();
     let prefix = format!("fs{}_{k}_", std::process::id() % 100_000);
+    // The real sets reach the router with the simulator's TLS files (quoted as TOML strings).
+    let mut tls = String::new();
+    for (key, v) in [
+        ("tls_root_ca", &ends.tls_root_ca),
+        ("tls_cert", &ends.tls_cert),
+        ("tls_key", &ends.tls_key),
+    ] {
+        if let Some(v) = v {
+            tls.push_str(&format!("{key} = {}\n", serde_json::to_string(v).unwrap_or_default()));
+        }
+    }
     format!(
-        "[global]\nprefix = \"{prefix}\"\n\n[fleet]\nsite = \"{site}\"\nhub = \"real-{k}\"\nconnect = {connect}\n\n\
+        "[global]\nprefix = \"{prefix}\"\n\n[fleet]\nsite = \"{site}\"\nhub = \"real-{k}\"\nconnect = {connect}\n{tls}\n\
          [process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\n\
          provides = [\"hubwatch/tip\"]\nwait = \"block\"\n"
     )

@@ -73,6 +73,23 @@ pub struct SynthPlan {
     pub seed: u64,
 }
 
+impl SynthPlan {
+    /// The rates of a default `[stream]` and `[fleet]` section, with this script.
+    pub fn with_defaults(loosen: Vec<Loosen>, flap_s: f64, seed: u64) -> Self {
+        let fleet = crate::config::FleetConfig::default();
+        SynthPlan {
+            rate_hz: crate::config::StreamConfig::default().accel_rate_hz,
+            summary_period_s: fleet.summary_period_s,
+            bolts_every_s: fleet.bolts_every_s,
+            stats_period_s: fleet.stats_period_s,
+            ring_s: fleet.raw_ring_s,
+            loosen,
+            flap_s,
+            seed,
+        }
+    }
+}
+
 /// The raw signal of a synthetic hub: sample `seq` is a function of `seq` alone.
 #[derive(Debug, Clone, Copy)]
 pub struct Signal {

@@ -35,4 +35,5 @@ pub fn output_path(dir: &std::path::Path, name: &str) -> std::io::Result<std::pa
 }
 
 pub mod bolts;
+pub mod fleet;
 pub mod tip;
