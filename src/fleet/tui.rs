@@ -205,9 +205,7 @@ pub fn draw(f: &mut Frame, s: &WatchScreen, v: &FleetView, now_ns: u64) {
 
 /// Draws into a `w`×`h` text screen (no colours).
 pub fn render_text(s: &WatchScreen, v: &FleetView, now_ns: u64, w: u16, h: u16) -> String {
-    let Ok(mut t) = Terminal::new(TestBackend::new(w, h)) else {
-        return String::new();
-    };
+    let Ok(mut t) = Terminal::new(TestBackend::new(w, h));
     if t.draw(|f| draw(f, s, v, now_ns)).is_err() {
         return String::new();
     }

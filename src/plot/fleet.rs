@@ -41,7 +41,12 @@ pub fn scale(dir: &Path, pts: &[ScalePoint]) -> Result<PathBuf, PlotError> {
     }
     register_fonts();
     let path = output_path(dir, "fleet-scale.png")?;
-    let root = BitMapBackend::new(&path, (1200, 500)).into_drawing_area();
+    draw(&path, pts)?;
+    Ok(path)
+}
+
+fn draw(path: &Path, pts: &[ScalePoint]) -> Result<(), PlotError> {
+    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (left, right) = root.split_horizontally(640);
     let max_n = pts.iter().map(|p| p.hubs).max().unwrap_or(1).max(2) as f64 * 1.5;
@@ -136,5 +141,5 @@ pub fn scale(dir: &Path, pts: &[ScalePoint]) -> Result<PathBuf, PlotError> {
         .draw()
         .map_err(err)?;
     root.present().map_err(err)?;
-    Ok(path)
+    Ok(())
 }
