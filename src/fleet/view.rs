@@ -316,7 +316,7 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "hubwatch/s/h2/tip: TipSummary: body is 144 bytes at byte 4, the type is 88"
+            "hubwatch/s/h2/tip: TipSummary: 148 bytes of CDR, expected 92 (4 + 88)"
         );
         assert_eq!(v.rejected, 1);
     }

@@ -2,8 +2,10 @@
 //! 4-byte encapsulation header `00 01 00 00`, then the `#[repr(C)]` bytes unchanged (natural
 //! alignment, no padding: they are already CDR). A sweep is its header, a `uint32` point
 //! count, the padding that aligns the first `float64` to 8 (when there are points), then the
-//! points. The schemas are [`crate::contract::schema`]; MCAP recordings and the Foxglove bridge
-//! both encode through here.
+//! points. A `sequence<T>` of a fixed-size type (the fleet's raw-data replies) is a `uint32`
+//! count, the padding that aligns the first element to 8 (when there is one), then the
+//! elements. The schemas are [`crate::contract::schema`]; MCAP recordings, the Foxglove bridge
+//! and the fleet on Zenoh ([`crate::fleet::wire`]) all encode through here.
 
 use crate::contract::{ImpedancePoint, SweepHeader};
 
@@ -31,6 +33,21 @@ pub enum CdrError {
         got: usize,
         /// Bytes expected.
         want: usize,
+    },
+    /// A sequence whose count does not match its length.
+    #[error(
+        "sequence<{type_name}>: {got} bytes of CDR, but the count at byte 4 says {count} \
+         element(s) ({want} bytes)"
+    )]
+    Sequence {
+        /// The element type.
+        type_name: &'static str,
+        /// Bytes found.
+        got: usize,
+        /// The count.
+        count: u32,
+        /// Bytes the count needs.
+        want: u64,
     },
     /// A sweep whose point count does not match its length.
     #[error(
@@ -79,6 +96,63 @@ pub fn encode_sweep(header: &SweepHeader, points: &[ImpedancePoint], out: &mut V
         out.resize(4 + POINTS_AT, 0);
         out.extend_from_slice(bytemuck::cast_slice(points));
     }
+}
+
+/// Where the elements of a `sequence<T>` start after the encapsulation: the count, padded to
+/// 8 (every contract type holds a `u64` or `f64`, so it is 8-aligned).
+const SEQ_AT: usize = 8;
+
+/// Encodes a `sequence<T>` of a fixed-size type into `out` (cleared first). At most
+/// `u32::MAX` elements are written.
+pub fn encode_sequence<T: bytemuck::Pod>(items: &[T], out: &mut Vec<u8>) {
+    out.clear();
+    let n = u32::try_from(items.len()).unwrap_or(u32::MAX);
+    out.reserve(4 + SEQ_AT + size_of_val(items));
+    out.extend_from_slice(&ENCAPSULATION);
+    out.extend_from_slice(&n.to_le_bytes());
+    if n > 0 {
+        out.resize(4 + SEQ_AT, 0);
+        out.extend_from_slice(bytemuck::cast_slice(&items[..n as usize]));
+    }
+}
+
+/// Decodes a `sequence<T>` of a fixed-size type named `type_name`, its count checked against
+/// the length before anything is allocated. An empty sequence may carry the alignment
+/// padding or not.
+///
+/// # Errors
+/// A wrong encapsulation header, a message shorter than the count, or a count that does not
+/// match the length.
+pub fn decode_sequence<T: bytemuck::Pod>(
+    type_name: &'static str,
+    data: &[u8],
+) -> Result<Vec<T>, CdrError> {
+    let body = check_encapsulation(data)?;
+    let Some(count) = body.first_chunk::<4>() else {
+        return Err(CdrError::Size {
+            type_name: "sequence (count)",
+            got: data.len(),
+            want: 8,
+        });
+    };
+    let count = u32::from_le_bytes(*count);
+    let elem = size_of::<T>();
+    let want = SEQ_AT as u64 + u64::from(count) * elem as u64;
+    let empty_ok = count == 0 && (body.len() == 4 || body.len() == SEQ_AT);
+    if !empty_ok && body.len() as u64 != want {
+        return Err(CdrError::Sequence {
+            type_name,
+            got: data.len(),
+            count,
+            want: 4 + want,
+        });
+    }
+    Ok(body
+        .get(SEQ_AT..)
+        .unwrap_or_default()
+        .chunks_exact(elem)
+        .map(bytemuck::pod_read_unaligned)
+        .collect())
 }
 
 /// Decodes the CDR of a fixed-size type `T` named `type_name`.
@@ -316,6 +390,42 @@ mod tests {
             assert_eq!(o.len(), if n == 0 { 64 } else { 68 + 24 * n });
             assert_eq!(decode_sweep(&o), Ok((header, points)));
         }
+    }
+
+    #[test]
+    fn a_sequence_is_count_padding_elements_as_cdr_says() {
+        for n in [0u64, 1, 3] {
+            let items: Vec<AccelSample> = (0..n)
+                .map(|i| AccelSample {
+                    seq: i + 1,
+                    t_acq_ns: 10 * i,
+                    accel_mps2: f64::from_bits(0x7ff8_0000_0000_0001 + i),
+                    sensor_id: 2,
+                    flags: 1,
+                })
+                .collect();
+            let mut o = Vec::new();
+            encode_sequence(&items, &mut o);
+            assert_eq!(o, reference(&items), "{n} samples");
+            let back: Vec<AccelSample> = decode_sequence("AccelSample", &o).expect("decodes");
+            assert_eq!(
+                bytemuck::cast_slice::<_, u8>(&back),
+                bytemuck::cast_slice::<_, u8>(&items)
+            );
+        }
+        let mut o = Vec::new();
+        encode_sequence(&[AccelSample::default(); 2], &mut o);
+        assert_eq!(
+            decode_sequence::<AccelSample>("AccelSample", &o[..o.len() - 1])
+                .unwrap_err()
+                .to_string(),
+            "sequence<AccelSample>: 75 bytes of CDR, but the count at byte 4 says 2 element(s) \
+             (76 bytes)"
+        );
+        // An empty sequence with its padding (what gateways before this sent) still decodes.
+        let padded = [0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+        assert_eq!(decode_sequence::<AccelSample>("a", &padded), Ok(Vec::new()));
+        assert!(decode_sequence::<AccelSample>("a", &padded[..6]).is_err());
     }
 
     #[test]
