@@ -102,6 +102,7 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
 
     // 1. Strangers are refused, and told why.
     let e = status(&p.prefix, &["--connect", &ep, "--tls-ca", &ca_pem]).unwrap_err();
+    eprintln!("without a certificate: {e}");
     assert!(
         e.contains("opening a zenoh client session (tls/127.0.0.1:")
             && e.contains("no client certificate given"),
