@@ -36,7 +36,8 @@ pub enum FleetCommand {
     Simulate(SimulateArgs),
     /// The scale table: router, simulator and a fleet client per hub count, measured here.
     Bench(BenchArgs),
-    /// The scale figure (latency and bytes/s per hub against the hub count) from `bench --json`.
+    /// The scale figure (latency and bytes/s per hub against the hub count) and the table, from
+    /// the rows of `bench --json`.
     Plot(PlotArgs),
 }
 
@@ -108,7 +109,9 @@ impl PlotArgs {
             })
             .collect();
         let f = crate::plot::fleet::scale(&self.out, &pts)?;
-        writeln!(out, "{}", f.display())?;
+        // The table of the same rows, so the figure and the table in the docs agree.
+        write!(out, "{}", crate::fleet::bench::markdown(&rows))?;
+        writeln!(out, "\n![scale]({})", f.display())?;
         Ok(())
     }
 }

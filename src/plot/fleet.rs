@@ -64,6 +64,7 @@ fn draw(path: &Path, pts: &[ScalePoint]) -> Result<(), PlotError> {
         .build_cartesian_2d(x.clone(), (0.01f64..lat_max).log_scale())
         .map_err(err)?;
     c.configure_mesh()
+        .x_label_formatter(&|x| format!("{x:.0}"))
         .x_desc("hubs")
         .y_desc("latency, ms")
         .draw()
@@ -113,6 +114,8 @@ fn draw(path: &Path, pts: &[ScalePoint]) -> Result<(), PlotError> {
         .build_cartesian_2d(x, 0f64..b_max)
         .map_err(err)?;
     b.configure_mesh()
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.0}"))
         .x_desc("hubs")
         .y_desc("B/s per hub (router rx)")
         .draw()
