@@ -1,7 +1,8 @@
 //! The fleet over Zenoh TLS with mutual authentication and access control, end to end with the
 //! real binaries. Certificates are generated here with `rcgen` (a CA, the router, a fleet
 //! client, a hub, and a rogue CA). The router listens on `tls/` with `--acl` from
-//! `hubwatch fleet acl`. Asserted: a client without a certificate, one signed by another CA,
+//! `hubwatch fleet acl`. A real process set's gateway joins through its `[fleet]` TLS keys.
+//! Asserted: a client without a certificate, one signed by another CA,
 //! and a plain-TCP client are refused with a clear error; a hub publishing under its own key
 //! (`syn-000`, whose certificate names it) is seen — lights, summaries, health, alarms, raw
 //! queries — while what the same session publishes under another hub's key (`syn-001`) never
@@ -73,13 +74,14 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
     let (fleet_c, fleet_k) = leaf(&sc, &site_ca, "fleet", "fleet");
     let (hub_c, hub_k) = leaf(&sc, &site_ca, "syn-000.tls", "hub");
     let (other_c, other_k) = leaf(&sc, &site_ca, "intruder", "intruder");
+    let (real_c, real_k) = leaf(&sc, &site_ca, "real.tls", "real");
     let rogue = ca("rogue CA");
     let (rogue_c, rogue_k) = leaf(&sc, &rogue, "fleet", "rogue");
 
     // The ACL as `fleet acl` writes it: hub syn-000 of site tls, the client `fleet`.
     let (ok, acl, err) = run_hubwatch(
         &p.prefix,
-        &["fleet", "acl", "--site", "tls", "--hubs", "syn-000", "--clients", "fleet"],
+        &["fleet", "acl", "--site", "tls", "--hubs", "syn-000,real", "--clients", "fleet"],
     );
     assert!(ok, "fleet acl: {err}");
     let acl_path = sc.write("acl.json5", &acl).display().to_string();
@@ -113,6 +115,7 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
         &["--connect", &ep, "--tls-ca", &ca_pem, "--tls-cert", &rogue_c, "--tls-key", &rogue_k],
     )
     .unwrap_err();
+    eprintln!("another CA: {e}");
     assert!(
         e.contains("opening a zenoh client session"),
         "a certificate of another CA: {e}"
@@ -123,7 +126,18 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
     let e = status(&p.prefix, &["--connect", &ep]).unwrap_err();
     assert!(e.contains("needs --tls-ca"), "no CA: {e}");
 
-    // 2. One session with hub syn-000's certificate publishes as syn-000 and as syn-001.
+    // 2. A real process set whose gateway joins through `[fleet]` TLS keys, and one session
+    // with hub syn-000's certificate that publishes as syn-000 and as syn-001.
+    let set = sc.write(
+        "set.toml",
+        &format!(
+            "[fleet]\nsite = \"tls\"\nhub = \"real\"\nconnect = [\"{ep}\"]\n\
+             tls_root_ca = \"{ca_pem}\"\ntls_cert = \"{real_c}\"\ntls_key = \"{real_k}\"\n\n\
+             [process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\n\
+             provides = [\"hubwatch/tip\"]\nwait = \"block\"\n"
+        ),
+    );
+    let _set = spawn_hubwatch("set", &p.prefix, &["up", "--plain", "--config", set.to_str().unwrap()]);
     let _sim = spawn_hubwatch(
         "simulate",
         &p.prefix,
@@ -139,20 +153,24 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
             return false;
         };
         last = s;
+        let r = &last["hubs"]["tls/real"];
         let h = &last["hubs"]["tls/syn-000"];
-        h["alive"] == true
+        r["alive"] == true
+            && r["processes"].as_object().is_some_and(|p| p.len() >= 4)
+            && r["lights"].as_object().is_some_and(|l| l.len() == 6)
+            && h["alive"] == true
             && h["lights"].as_object().is_some_and(|l| l.len() == 6)
             && h["processes"].as_object().is_some_and(|p| p.len() == 3)
             && h["tip"]["samples"].as_u64().is_some_and(|n| n > 0)
             && h["alarms_received"].as_u64().is_some_and(|n| n >= 2)
     });
-    assert!(seen, "hub syn-000 never showed up whole through TLS and the ACL: {last:#}");
+    assert!(seen, "the real hub and syn-000 never showed up whole through TLS and the ACL: {last:#}");
     // Everything syn-000 sent arrived, so syn-001's puts (same session, same rates) would have
     // too: its key is not the certificate's, and the router dropped every one.
     for _ in 0..2 {
         let s = status(&p.prefix, &fleet).expect("status");
         let hubs: Vec<&String> = s["hubs"].as_object().unwrap().keys().collect();
-        assert_eq!(hubs, ["tls/syn-000"], "only the certificate's hub: {s:#}");
+        assert_eq!(hubs, ["tls/real", "tls/syn-000"], "only the certificates' hubs: {s:#}");
     }
 
     // 3. Raw data on demand: syn-000 answers, syn-001 is never reached.
