@@ -44,8 +44,8 @@ fn ca(name: &str) -> Ca {
 /// A leaf certificate with common name `cn` signed by `ca`, written as `<file>.pem` and
 /// `<file>.key`; returns their paths.
 fn leaf(sc: &Scratch, ca: &Ca, cn: &str, file: &str) -> (String, String) {
-    let mut p = CertificateParams::new(vec!["localhost".to_string(), "127.0.0.1".to_string()])
-        .unwrap();
+    let mut p =
+        CertificateParams::new(vec!["localhost".to_string(), "127.0.0.1".to_string()]).unwrap();
     p.distinguished_name.push(DnType::CommonName, cn);
     let key = KeyPair::generate().unwrap();
     let cert = p.signed_by(&key, &ca.issuer).unwrap();
@@ -81,7 +81,16 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
     // The ACL as `fleet acl` writes it: hub syn-000 of site tls, the client `fleet`.
     let (ok, acl, err) = run_hubwatch(
         &p.prefix,
-        &["fleet", "acl", "--site", "tls", "--hubs", "syn-000,real", "--clients", "fleet"],
+        &[
+            "fleet",
+            "acl",
+            "--site",
+            "tls",
+            "--hubs",
+            "syn-000,real",
+            "--clients",
+            "fleet",
+        ],
     );
     assert!(ok, "fleet acl: {err}");
     let acl_path = sc.write("acl.json5", &acl).display().to_string();
@@ -92,8 +101,18 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
         "router",
         &p.prefix,
         &[
-            "fleet", "router", "--listen", &ep, "--tls-ca", &ca_pem, "--tls-cert", &router_c,
-            "--tls-key", &router_k, "--acl", &acl_path,
+            "fleet",
+            "router",
+            "--listen",
+            &ep,
+            "--tls-ca",
+            &ca_pem,
+            "--tls-cert",
+            &router_c,
+            "--tls-key",
+            &router_k,
+            "--acl",
+            &acl_path,
         ],
     );
     assert!(
@@ -112,7 +131,16 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
     );
     let e = status(
         &p.prefix,
-        &["--connect", &ep, "--tls-ca", &ca_pem, "--tls-cert", &rogue_c, "--tls-key", &rogue_k],
+        &[
+            "--connect",
+            &ep,
+            "--tls-ca",
+            &ca_pem,
+            "--tls-cert",
+            &rogue_c,
+            "--tls-key",
+            &rogue_k,
+        ],
     )
     .unwrap_err();
     eprintln!("another CA: {e}");
@@ -122,7 +150,10 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
     );
     let tcp = format!("tcp/127.0.0.1:{port}");
     let e = status(&p.prefix, &["--connect", &tcp]).unwrap_err();
-    assert!(e.contains("opening a zenoh client session"), "plain TCP: {e}");
+    assert!(
+        e.contains("opening a zenoh client session"),
+        "plain TCP: {e}"
+    );
     let e = status(&p.prefix, &["--connect", &ep]).unwrap_err();
     assert!(e.contains("needs --tls-ca"), "no CA: {e}");
 
@@ -137,16 +168,43 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
              provides = [\"hubwatch/tip\"]\nwait = \"block\"\n"
         ),
     );
-    let _set = spawn_hubwatch("set", &p.prefix, &["up", "--plain", "--config", set.to_str().unwrap()]);
+    let _set = spawn_hubwatch(
+        "set",
+        &p.prefix,
+        &["up", "--plain", "--config", set.to_str().unwrap()],
+    );
     let _sim = spawn_hubwatch(
         "simulate",
         &p.prefix,
         &[
-            "fleet", "simulate", "--hubs", "2", "--site", "tls", "--flap", "1", "--connect", &ep,
-            "--tls-ca", &ca_pem, "--tls-cert", &hub_c, "--tls-key", &hub_k,
+            "fleet",
+            "simulate",
+            "--hubs",
+            "2",
+            "--site",
+            "tls",
+            "--flap",
+            "1",
+            "--connect",
+            &ep,
+            "--tls-ca",
+            &ca_pem,
+            "--tls-cert",
+            &hub_c,
+            "--tls-key",
+            &hub_k,
         ],
     );
-    let fleet = ["--connect", &ep, "--tls-ca", &ca_pem, "--tls-cert", &fleet_c, "--tls-key", &fleet_k];
+    let fleet = [
+        "--connect",
+        &ep,
+        "--tls-ca",
+        &ca_pem,
+        "--tls-cert",
+        &fleet_c,
+        "--tls-key",
+        &fleet_k,
+    ];
     let mut last = Value::Null;
     let seen = wait_until(LONG, || {
         let Ok(s) = status(&p.prefix, &fleet) else {
@@ -164,24 +222,47 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
             && h["tip"]["samples"].as_u64().is_some_and(|n| n > 0)
             && h["alarms_received"].as_u64().is_some_and(|n| n >= 2)
     });
-    assert!(seen, "the real hub and syn-000 never showed up whole through TLS and the ACL: {last:#}");
+    assert!(
+        seen,
+        "the real hub and syn-000 never showed up whole through TLS and the ACL: {last:#}"
+    );
     // Everything syn-000 sent arrived, so syn-001's puts (same session, same rates) would have
     // too: its key is not the certificate's, and the router dropped every one.
     for _ in 0..2 {
         let s = status(&p.prefix, &fleet).expect("status");
         let hubs: Vec<&String> = s["hubs"].as_object().unwrap().keys().collect();
-        assert_eq!(hubs, ["tls/real", "tls/syn-000"], "only the certificates' hubs: {s:#}");
+        assert_eq!(
+            hubs,
+            ["tls/real", "tls/syn-000"],
+            "only the certificates' hubs: {s:#}"
+        );
     }
 
     // 3. Raw data on demand: syn-000 answers, syn-001 is never reached.
     let out = sc.path("raw.mcap");
     let out_s = out.to_str().unwrap();
-    let mut q = vec!["fleet", "query", "tls/syn-000", "--seconds", "0.5", "--out", out_s];
+    let mut q = vec![
+        "fleet",
+        "query",
+        "tls/syn-000",
+        "--seconds",
+        "0.5",
+        "--out",
+        out_s,
+    ];
     q.extend_from_slice(&fleet);
     let (ok, said, err) = run_hubwatch(&p.prefix, &q);
     assert!(ok, "query of syn-000: {err}");
     assert!(said.contains("5000 samples"), "{said}");
-    let mut q = vec!["fleet", "query", "tls/syn-001", "--seconds", "0.5", "--timeout", "2"];
+    let mut q = vec![
+        "fleet",
+        "query",
+        "tls/syn-001",
+        "--seconds",
+        "0.5",
+        "--timeout",
+        "2",
+    ];
     q.extend_from_slice(&["--out", out_s]);
     q.extend_from_slice(&fleet);
     let (ok, _, err) = run_hubwatch(&p.prefix, &q);
@@ -190,7 +271,16 @@ fn mutual_tls_refuses_strangers_and_the_acl_keeps_hubs_to_their_own_keys() {
     // 4. A client of the CA whose name the ACL does not list may not subscribe: it sees nothing.
     let s = status(
         &p.prefix,
-        &["--connect", &ep, "--tls-ca", &ca_pem, "--tls-cert", &other_c, "--tls-key", &other_k],
+        &[
+            "--connect",
+            &ep,
+            "--tls-ca",
+            &ca_pem,
+            "--tls-cert",
+            &other_c,
+            "--tls-key",
+            &other_k,
+        ],
     )
     .expect("the intruder's session opens: the CA signed it");
     assert_eq!(s["hubs"], serde_json::json!({}), "{s:#}");

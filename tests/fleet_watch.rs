@@ -71,7 +71,9 @@ impl Drop for Tmux {
 }
 
 fn row<'a>(screen: &'a str, hub: &str) -> Option<&'a str> {
-    screen.lines().find(|l| l.contains(hub) && !l.contains("bolts of"))
+    screen
+        .lines()
+        .find(|l| l.contains(hub) && !l.contains("bolts of"))
 }
 
 #[test]
@@ -89,7 +91,15 @@ fn watch_shows_hubs_bolts_alarms_gone_hubs_and_q_restores_the_terminal() {
         "simulate",
         &p.prefix,
         &[
-            "fleet", "simulate", "--hubs", "3", "--site", "w", "--loosen", "1:4:1", "--connect",
+            "fleet",
+            "simulate",
+            "--hubs",
+            "3",
+            "--site",
+            "w",
+            "--loosen",
+            "1:4:1",
+            "--connect",
             &ep,
         ],
     );
@@ -108,21 +118,26 @@ fn watch_shows_hubs_bolts_alarms_gone_hubs_and_q_restores_the_terminal() {
             && s.contains("alarm w/syn-001 #")
             && s.contains("light subject 4 value 3")
     });
-    assert!(ok, "the hubs, the red light and its alarm never showed:\n{screen}");
+    assert!(
+        ok,
+        "the hubs, the red light and its alarm never showed:\n{screen}"
+    );
     assert!(screen.contains("bolts of w/syn-000"), "{screen}");
 
     // ↓ selects hub 1: its bolts, bolt 4 red.
     t.keys("Down");
     let (ok, screen) = t.wait(LONG, |s| {
         s.contains("bolts of w/syn-001")
-            && s.lines()
-                .any(|l| l.contains("bolt 4") && l.contains("red"))
+            && s.lines().any(|l| l.contains("bolt 4") && l.contains("red"))
     });
     assert!(ok, "selecting hub 1 did not show its bolts:\n{screen}");
 
     // The simulator stops: its liveliness tokens go, the hubs are gone.
     sim.signal(libc::SIGINT);
-    assert!(sim.wait_timeout(LONG).is_some(), "the simulator did not stop");
+    assert!(
+        sim.wait_timeout(LONG).is_some(),
+        "the simulator did not stop"
+    );
     let (ok, screen) = t.wait(LONG, |s| {
         s.contains("3 hubs, 0 alive")
             && ["w/syn-000", "w/syn-001", "w/syn-002"]

@@ -82,13 +82,17 @@ pub fn access_control(hubs: &[HubId], clients: &[String]) -> Value {
     let mut policies = Vec::new();
     if !clients.is_empty() {
         subjects.push(json!({"id": "fleet-clients", "cert_common_names": clients}));
-        policies.push(json!({"id": "fleet-clients", "rules": ["client-in", "client-out"],
-                             "subjects": ["fleet-clients"]}));
+        policies.push(
+            json!({"id": "fleet-clients", "rules": ["client-in", "client-out"],
+                             "subjects": ["fleet-clients"]}),
+        );
     }
     for id in hubs {
         let name = format!("hub-{}-{}", id.site, id.hub);
-        rules.push(json!({"id": name, "messages": OWN, "flows": ["ingress", "egress"],
-                          "permission": "allow", "key_exprs": keys_under(&id.base())}));
+        rules.push(
+            json!({"id": name, "messages": OWN, "flows": ["ingress", "egress"],
+                          "permission": "allow", "key_exprs": keys_under(&id.base())}),
+        );
         subjects.push(json!({"id": name, "cert_common_names": [hub_common_name(id)]}));
         policies.push(json!({"id": name, "rules": [name, "to-hubs"], "subjects": [name]}));
     }
@@ -134,7 +138,10 @@ mod tests {
         );
         // Clients never publish data.
         let cin = rule("client-in")["messages"].to_string();
-        assert!(!cin.contains("\"put\"") && !cin.contains("\"reply\""), "{cin}");
+        assert!(
+            !cin.contains("\"put\"") && !cin.contains("\"reply\""),
+            "{cin}"
+        );
         // Data reaches a hub only under its own keys.
         assert!(!rule("to-hubs")["messages"].to_string().contains("put"));
         let subj = &v["subjects"][2];

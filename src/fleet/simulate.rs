@@ -84,7 +84,10 @@ pub fn real_set_toml(k: usize, site: &str, ends: &Endpoints) -> String {
         ("tls_key", &ends.tls_key),
     ] {
         if let Some(v) = v {
-            tls.push_str(&format!("{key} = {}\n", serde_json::to_string(v).unwrap_or_default()));
+            tls.push_str(&format!(
+                "{key} = {}\n",
+                serde_json::to_string(v).unwrap_or_default()
+            ));
         }
     }
     format!(

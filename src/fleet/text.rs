@@ -66,7 +66,9 @@ pub fn hubs_table(v: &FleetView, now_ns: u64) -> String {
             .iter()
             .map(|(b, l)| format!("{b}:{}", l.light.get(..1).unwrap_or("?")))
             .collect();
-        let peak = h.tip.map_or("-".to_string(), |t| format!("{:.3}", t.peak_m));
+        let peak = h
+            .tip
+            .map_or("-".to_string(), |t| format!("{:.3}", t.peak_m));
         let stale = h.processes.values().filter(|p| p.stale).count();
         let procs = format!("{}{}", h.processes.len(), if stale > 0 { "!" } else { "" });
         let _ = writeln!(

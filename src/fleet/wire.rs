@@ -141,7 +141,10 @@ mod tests {
             Err(WireError::Encapsulation(_))
         ));
         let e = decode::<TipSummary>(&v[..50], "TipSummary").unwrap_err();
-        assert_eq!(e.to_string(), "TipSummary: 50 bytes of CDR, expected 92 (4 + 88)");
+        assert_eq!(
+            e.to_string(),
+            "TipSummary: 50 bytes of CDR, expected 92 (4 + 88)"
+        );
         let s = encode_samples(&[AccelSample::default(); 5]);
         let e = decode_samples(&s[..s.len() - 1]).unwrap_err();
         assert_eq!(

@@ -146,3 +146,32 @@ fn draw(path: &Path, pts: &[ScalePoint]) -> Result<(), PlotError> {
     root.present().map_err(err)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_figure_is_a_png_of_its_size_and_empty_input_is_refused() {
+        let dir = std::env::temp_dir().join(format!("hubwatch-plot-fleet-{}", std::process::id()));
+        let p = |hubs, ms: f64, b| ScalePoint {
+            hubs,
+            tip_p50_ms: ms,
+            tip_p99_ms: 4.0 * ms,
+            alarm_p50_ms: ms,
+            alarm_p99_ms: 5.0 * ms,
+            bytes_per_s_per_hub: b,
+        };
+        let f = scale(
+            &dir,
+            &[p(1, 0.3, 2100.0), p(10, 0.6, 2000.0), p(100, 9.0, 2150.0)],
+        )
+        .expect("drawn");
+        let bytes = std::fs::read(&f).expect("written");
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        // IHDR: width and height, big-endian, at bytes 16..24.
+        assert_eq!(&bytes[16..24], &[0, 0, 4, 176, 0, 0, 1, 244]);
+        assert!(scale(&dir, &[]).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
