@@ -38,6 +38,7 @@ pub mod contract;
 pub mod dashboard;
 pub mod fleet;
 pub mod formats;
+pub mod foxglove;
 pub mod impedance;
 pub mod kalman;
 pub mod latency;

@@ -104,7 +104,7 @@ fn estimator_dropped(json_path: &Path) -> Option<u64> {
 }
 
 /// Starts `hubwatch up` with `cfg_path` for `secs` (plus start-up), its summary to `json_path`.
-fn start_set(
+pub(crate) fn start_set(
     hubwatch: &Path,
     cfg_path: &Path,
     json_path: &Path,

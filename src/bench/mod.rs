@@ -9,7 +9,8 @@
 //!   the one place outside `transport` and `contract` that imports iceoryx2, on purpose),
 //!   [`hub`] (the same through [`crate::transport`]), [`sock`] (Unix socket), [`threads`]
 //!   (crossbeam channels), one case end to end ([`pingpong`]), rate-paced runs ([`paced`]: raw
-//!   one way; [`e2e`]: the real sensor-sim → estimator path);
+//!   one way; [`e2e`]: the real sensor-sim → estimator path; [`observers`]: that path with
+//!   `record` and the Foxglove bridge attached, against itself without, and its [`viewer`]);
 //! - verdict and rendering, from results only: [`ratios`] (ratios and the guard), [`render`]
 //!   (lines, Markdown, files), [`plot`] (PNGs);
 //!
@@ -22,6 +23,7 @@
 
 pub mod e2e;
 pub mod hub;
+pub mod observers;
 pub mod paced;
 pub mod peer;
 pub mod pingpong;
@@ -36,6 +38,7 @@ pub mod run;
 pub mod sock;
 pub mod sys;
 pub mod threads;
+pub mod viewer;
 
 pub use peer::{Launcher, PeerCommand};
 pub use plan::Plan;

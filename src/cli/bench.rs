@@ -43,6 +43,11 @@ pub struct BenchArgs {
     /// Write PNG plots (latency CDFs, latency vs payload, paced hops) into this directory.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Only the observer case: the estimator's acquisition → estimate latency with and without
+    /// `record` and the Foxglove bridge (with a viewer) attached, in one run, at the first
+    /// `--rate` (default 10 000 Hz), each phase `--paced-s` long (default 20 s).
+    #[arg(long)]
+    pub observers: bool,
     /// Internal: run as the peer process of a measurement (hidden subcommands).
     #[command(subcommand)]
     pub peer: Option<PeerCommand>,
@@ -56,6 +61,17 @@ impl BenchArgs {
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         if let Some(peer) = &self.peer {
             return bench::run_peer(peer);
+        }
+        if self.observers {
+            let rate = self.rate.first().copied().unwrap_or(10_000.0);
+            let secs = self.paced_s.unwrap_or(20.0);
+            let hubwatch = Launcher::current(&["bench"])?.exe;
+            let r = bench::observers::run(rate, secs, &hubwatch)?;
+            write!(out, "{}", bench::observers::render(&r))?;
+            if let Some(p) = &self.json {
+                std::fs::write(p, serde_json::to_string_pretty(&r)?)?;
+            }
+            return Ok(());
         }
         let mut plan = if self.quick {
             Plan::quick()

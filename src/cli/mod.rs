@@ -5,7 +5,7 @@
 //!
 //! One file per area: [`tip`] (model, simulate tip, estimate, eval tip), [`bolts`] (simulate
 //! bolts, calibrate, classify, eval bolts), [`ipc`] (contract, config, echo, hz, clean),
-//! [`hardware`] (check-source, record, replay), [`publish`] (pub), [`set`] (up, status, top, logs),
+//! [`hardware`] (check-source, record, replay, foxglove), [`publish`] (pub), [`set`] (up, status, top, logs),
 //! [`bench`], [`fleet`]; [`common`] holds what several share (which set, a tool's node).
 
 use std::io::Write;
@@ -60,6 +60,8 @@ pub enum Command {
     Record(hardware::RecordArgs),
     /// Publish an MCAP recording or CSV files on the live services (stands in for sensor-sim).
     Replay(hardware::ReplayArgs),
+    /// Serve a running set live to Foxglove (WebSocket, CDR channels with ros2msg schemas).
+    Foxglove(hardware::FoxgloveArgs),
     /// Remove the shared memory and dead nodes of a prefix.
     Clean(ipc::CleanArgs),
     /// The discrete beam model and filter gains, or model calibration.
@@ -131,6 +133,7 @@ pub fn run(cli: &Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::CheckSource(a) => a.run(out),
         Command::Record(a) => a.run(out),
         Command::Replay(a) => a.run(out),
+        Command::Foxglove(a) => a.run(out),
         Command::Pub(c) => c.run(out),
         Command::Model(a) => a.run(out),
         Command::Simulate(SimulateCommand::Tip(a)) => a.run(out),

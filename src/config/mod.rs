@@ -15,12 +15,14 @@
 
 pub mod build;
 pub mod fleet;
+pub mod foxglove;
 pub mod locate;
 pub mod overlay;
 pub mod schema;
 pub mod validate;
 
 pub use fleet::FleetConfig;
+pub use foxglove::FoxgloveConfig;
 pub use schema::{
     BoltsConfig, Config, GlobalConfig, HubConfig, ProcessConfig, RestartPolicy, SimConfig,
     StreamConfig, SupervisorConfig,

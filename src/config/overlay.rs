@@ -48,6 +48,7 @@ impl Config {
             message: e.to_string().trim_end().to_string(),
         })?;
         super::fleet::gate_gateway(&mut cfg);
+        super::foxglove::gate_foxglove(&mut cfg);
         Ok(cfg)
     }
 
@@ -71,6 +72,7 @@ impl Config {
             .try_into()
             .map_err(|e| parse_err(origin, e))?;
         super::fleet::gate_gateway(&mut cfg);
+        super::foxglove::gate_foxglove(&mut cfg);
         cfg.validate().map_err(|e| e.located(origin, text))?;
         Ok(cfg)
     }

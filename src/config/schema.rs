@@ -39,6 +39,9 @@ pub struct Config {
     /// This hub in a wind farm (Zenoh); without it `process.gateway` does not run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fleet: Option<super::fleet::FleetConfig>,
+    /// The live Foxglove bridge; `enabled = true` adds `process.foxglove` to the set.
+    #[serde(default)]
+    pub foxglove: super::foxglove::FoxgloveConfig,
 }
 
 /// `[global]`

@@ -293,6 +293,7 @@ impl Config {
         if let Some(f) = &self.fleet {
             f.validate()?;
         }
+        self.foxglove.validate()?;
         self.start_order()?;
         Ok(())
     }

@@ -190,7 +190,8 @@ pub fn markdown(sizing: Sizing) -> String {
          struct, which is CDR's alignment rule. A sweep in CDR is its `SweepHeader`, a `uint32` \
          point count, 4 bytes of padding (when there are points), then the points. Field names \
          lose a leading `_` (`_reserved` → `reserved`), which ROS 2 forbids. `hubwatch record` \
-         writes these schemas into every MCAP channel, and `hubwatch foxglove` advertises them.\n\n\
+         writes these schemas into every MCAP channel, and `hubwatch foxglove` advertises them to live \
+         Foxglove viewers over WebSocket ([foxglove.md](foxglove.md)).\n\n\
          `hubwatch contract --ros2msg`:\n\n```\n",
     );
     o.push_str(&super::schema::ros2msg_all());

@@ -10,7 +10,8 @@
 //! - [`record`]: services into an MCAP file, with exact loss;
 //! - [`replay`], [`replayer`]: checking a recording or CSVs, publishing them on the original
 //!   schedule;
-//! - [`publish`]: synthetic and deliberately faulty messages, paced.
+//! - [`publish`]: synthetic and deliberately faulty messages, paced;
+//! - [`foxglove`]: the live Foxglove bridge's loop (subscriptions follow the clients').
 //!
 //! Depends on `contract`, `transport`, `latency`, `formats`, `config`, `sim`; nothing but
 //! `cli` depends on it.
@@ -22,6 +23,7 @@ mod checks_props;
 pub mod conformance;
 pub mod echo;
 pub mod error;
+pub mod foxglove;
 pub mod hz;
 pub mod publish;
 pub mod record;

@@ -1,0 +1,304 @@
+//! The Foxglove bridge's loop (`hubwatch foxglove`, and the set's process `foxglove`): a
+//! subscriber like `record` that forwards the set's services to [`crate::foxglove::LiveServer`]
+//! as CDR. It subscribes to a service only while a Foxglove client subscribes to its channel
+//! (so an idle bridge costs the set nothing), polls every 10 ms with the set's buffers (1 s of
+//! samples by default) so it never blocks a publisher, and counts per service what it received,
+//! sent, decimated and lost (missing `seq` values: its own buffer overflowed). It publishes a
+//! heartbeat on `hubwatch/stats` like every process of the set.
+
+use std::time::Duration;
+
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::contract::{Role, ServiceKind};
+use crate::formats::cdr;
+use crate::foxglove::{BridgeTopic, Decimator, LiveServer, TopicCounts, topics};
+use crate::latency::heartbeat::HEARTBEAT_PERIOD;
+use crate::latency::{Heartbeat, now_ns};
+use crate::stream::{StreamSet, TrackerConfig};
+use crate::transport::{IoxNode, signal};
+
+use super::any::{AnySubscriber, Message};
+use super::error::ToolError;
+
+/// How often the bridge drains its subscriptions: far inside the set's buffers.
+pub const POLL: Duration = Duration::from_millis(10);
+
+/// How to run the bridge.
+#[derive(Debug, Clone)]
+pub struct BridgeOptions {
+    /// The process name (heartbeats, log lines).
+    pub name: String,
+    /// Host to listen on.
+    pub host: String,
+    /// Port (0: any free port).
+    pub port: u16,
+    /// Forward one acceleration sample in this many.
+    pub accel_decimate: u32,
+    /// Messages the SDK queues per client.
+    pub client_backlog: usize,
+    /// Stop after this long, s (else at SIGINT/SIGTERM).
+    pub duration_s: Option<f64>,
+    /// Restarts so far (from the launcher).
+    pub restarts: u64,
+}
+
+/// One service's line in the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct TopicReport {
+    /// The Foxglove topic.
+    pub topic: String,
+    /// Its counts.
+    #[serde(flatten)]
+    pub counts: TopicCounts,
+}
+
+/// What a bridge run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct BridgeReport {
+    /// The port it listened on.
+    pub port: u16,
+    /// Clients that connected.
+    pub clients: u64,
+    /// Channel subscriptions they made.
+    pub subscriptions: u64,
+    /// Per service.
+    pub topics: Vec<TopicReport>,
+    /// All services together.
+    pub total: TopicCounts,
+}
+
+struct Tap {
+    topic: BridgeTopic,
+    sub: Option<AnySubscriber>,
+    streams: StreamSet,
+    decimator: Decimator,
+    counts: TopicCounts,
+    lost_before: u64,
+}
+
+impl Tap {
+    fn counts(&self) -> TopicCounts {
+        TopicCounts {
+            lost: self.lost_before + self.streams.totals().lost,
+            ..self.counts
+        }
+    }
+
+    /// Subscribes while a client wants the channel, and lets go when none does.
+    fn follow(&mut self, node: &IoxNode, cfg: &Config, wanted: bool) -> Result<(), ToolError> {
+        match (wanted, self.sub.is_some()) {
+            (true, false) => {
+                let qos = self
+                    .topic
+                    .kind
+                    .qos(cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
+                let (name, kind) = (&self.topic.service, self.topic.kind);
+                self.sub = Some(AnySubscriber::open(node, name, kind, &qos, false)?);
+                self.decimator.reset();
+                self.counts.subscriptions += 1;
+            }
+            (false, true) => {
+                self.sub = None;
+                self.lost_before += self.streams.totals().lost;
+                self.streams = StreamSet::new(TrackerConfig::any_rate());
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// Encodes a fixed-size message as CDR into `out`; `false` for a sweep (not served).
+fn encode(m: &Message<'_>, out: &mut Vec<u8>) -> bool {
+    match m {
+        Message::Accel(x) => cdr::encode_fixed(*x, out),
+        Message::Tip(x) => cdr::encode_fixed(*x, out),
+        Message::Bolts(x) => cdr::encode_fixed(*x, out),
+        Message::TruthTip(x) => cdr::encode_fixed(*x, out),
+        Message::TruthBolts(x) => cdr::encode_fixed(*x, out),
+        Message::Stats(x) => cdr::encode_fixed(*x, out),
+        Message::Sweep(..) => return false,
+    }
+    true
+}
+
+/// CLOCK_REALTIME − CLOCK_MONOTONIC now, ns: a message's acquisition stamp plus this is its
+/// place on the viewer's (wall-clock) timeline.
+fn realtime_offset_ns() -> i128 {
+    let real = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i128);
+    real - i128::from(now_ns())
+}
+
+/// The bridge between a running set and its Foxglove clients.
+pub struct Bridge {
+    server: LiveServer,
+    taps: Vec<Tap>,
+    hb: Heartbeat,
+    offset_ns: i128,
+    buf: Vec<u8>,
+}
+
+impl Bridge {
+    /// Starts the server and the heartbeat; subscribes to nothing until a client asks.
+    ///
+    /// # Errors
+    /// The address cannot be bound, or the heartbeat cannot be published.
+    pub fn start(node: &IoxNode, cfg: &Config, o: &BridgeOptions) -> Result<Self, ToolError> {
+        let list = topics(cfg.stream.sensor_id, o.accel_decimate);
+        let server = LiveServer::start(&o.name, &o.host, o.port, &list, o.client_backlog)
+            .map_err(|e| ToolError::Input(e.to_string()))?;
+        let taps = list
+            .into_iter()
+            .map(|topic| Tap {
+                decimator: Decimator::new(topic.decimate),
+                topic,
+                sub: None,
+                streams: StreamSet::new(TrackerConfig::any_rate()),
+                counts: TopicCounts::default(),
+                lost_before: 0,
+            })
+            .collect();
+        let mut hb = Heartbeat::open(node, &o.name, Role::Other, o.restarts)?;
+        hb.publish()?;
+        Ok(Bridge {
+            server,
+            taps,
+            hb,
+            offset_ns: realtime_offset_ns(),
+            // The largest CDR message (ProcessStats) fits without growing.
+            buf: Vec::with_capacity(256),
+        })
+    }
+
+    /// The port the server listens on.
+    pub fn port(&self) -> u16 {
+        self.server.port()
+    }
+
+    /// Follows the clients' subscriptions and forwards every waiting message once; returns how
+    /// many were received.
+    ///
+    /// # Errors
+    /// A subscription the set refuses (type or QoS mismatch), or a receive failure.
+    pub fn poll(&mut self, node: &IoxNode, cfg: &Config) -> Result<u64, ToolError> {
+        let mut total = 0;
+        for (i, tap) in self.taps.iter_mut().enumerate() {
+            tap.follow(node, cfg, self.server.wanted(i))?;
+            let Some(sub) = tap.sub.as_ref() else {
+                continue;
+            };
+            let (server, buf, offset) = (&self.server, &mut self.buf, self.offset_ns);
+            let (counts, streams, decimator) = (&mut tap.counts, &mut tap.streams, &mut tap.decimator);
+            let hb = &mut self.hb;
+            let tip = tap.topic.kind == ServiceKind::Tip;
+            total += sub.drain(|m, origin| {
+                let now = now_ns();
+                counts.received += 1;
+                streams.observe(origin, m.seq(), m.stamp_ns(), now);
+                if !decimator.keep() {
+                    counts.decimated += 1;
+                } else if encode(&m, buf) {
+                    let t = (i128::from(m.t_acq_ns()) + offset).max(0) as u64;
+                    server.send(i, buf, t);
+                    counts.sent += 1;
+                    if tip {
+                        hb.record_latency(now.saturating_sub(m.t_acq_ns()));
+                    }
+                } else {
+                    counts.unencodable += 1;
+                }
+                Ok::<_, ToolError>(())
+            })?;
+        }
+        Ok(total)
+    }
+
+    fn totals(&self) -> TopicCounts {
+        let mut t = TopicCounts::default();
+        for tap in &self.taps {
+            t.add(&tap.counts());
+        }
+        t
+    }
+
+    fn beat(&mut self, last: bool) -> Result<(), ToolError> {
+        let t = self.totals();
+        let c = &mut self.hb.counters;
+        (c.received, c.published, c.dropped, c.invalid) = (t.received, t.sent, t.lost, t.unencodable);
+        if last {
+            self.hb.publish_final()?;
+        } else {
+            self.hb.publish()?;
+        }
+        Ok(())
+    }
+
+    /// Runs until `end_ns` (CLOCK_MONOTONIC) or SIGINT/SIGTERM, heartbeat every 100 ms; then
+    /// stops the server and reports.
+    ///
+    /// # Errors
+    /// As [`Bridge::poll`], or the heartbeat cannot be sent.
+    pub fn run_until(
+        mut self,
+        node: &IoxNode,
+        cfg: &Config,
+        end_ns: Option<u64>,
+    ) -> Result<BridgeReport, ToolError> {
+        let hb_ns = HEARTBEAT_PERIOD.as_nanos() as u64;
+        let mut next_hb = now_ns() + hb_ns;
+        loop {
+            self.poll(node, cfg)?;
+            let now = now_ns();
+            if now >= next_hb {
+                next_hb = now + hb_ns;
+                self.beat(false)?;
+            }
+            if end_ns.is_some_and(|e| now >= e) || signal::sleep(node, POLL) {
+                break;
+            }
+        }
+        self.poll(node, cfg)?;
+        self.beat(true)?;
+        let report = BridgeReport {
+            port: self.server.port(),
+            clients: self.server.clients_seen(),
+            subscriptions: self.server.subscriptions_seen(),
+            topics: self
+                .taps
+                .iter()
+                .map(|t| TopicReport {
+                    topic: t.topic.topic.clone(),
+                    counts: t.counts(),
+                })
+                .collect(),
+            total: self.totals(),
+        };
+        self.server.stop();
+        Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contract::TipEstimate;
+
+    #[test]
+    fn a_served_message_is_the_cdr_of_its_wire_bytes() {
+        let t = TipEstimate {
+            seq: 7,
+            deflection_m: 0.0125,
+            ..Default::default()
+        };
+        let mut out = Vec::new();
+        assert!(encode(&Message::Tip(&t), &mut out));
+        assert_eq!(&out[..4], &cdr::ENCAPSULATION);
+        assert_eq!(cdr::decode_fixed::<TipEstimate>("tip", &out), Ok(t));
+        let h = crate::contract::SweepHeader::default();
+        assert!(!encode(&Message::Sweep(&h, &[]), &mut out));
+    }
+}
