@@ -19,6 +19,7 @@
 //! | [`supervise`] | the launcher behind `hubwatch up` |
 //! | [`bench`] | latency benchmarks with raw baselines (`hubwatch bench`, `cargo bench`) |
 //! | [`formats`] | file and environment formats: CSV, MCAP, the launch environment |
+//! | [`foxglove`] | the live Foxglove view: served channels and their schemas, the SDK's WebSocket server |
 //! | [`tools`] | what the operator tools compute: echo, hz, check-source, record, replay, pub |
 //! | [`fleet`] | the wind farm on Zenoh: the hub gateway, the fleet view, synthetic hubs, raw on demand |
 //! | [`plot`] | PNG figures, drawn only from result structs |

@@ -51,7 +51,7 @@ impl ServerListener for Events {
         eprintln!(
             "{}: client {} subscribed to {}",
             self.name,
-            client.id(),
+            u32::from(client.id()),
             channel.topic()
         );
     }
@@ -60,7 +60,7 @@ impl ServerListener for Events {
         eprintln!(
             "{}: client {} unsubscribed from {}",
             self.name,
-            client.id(),
+            u32::from(client.id()),
             channel.topic()
         );
     }
