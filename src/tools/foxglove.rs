@@ -1,8 +1,9 @@
 //! The Foxglove bridge's loop (`hubwatch foxglove`, and the set's process `foxglove`): a
 //! subscriber like `record` that forwards the set's services to [`crate::foxglove::LiveServer`]
 //! as CDR. It subscribes to a service only while a Foxglove client subscribes to its channel
-//! (so an idle bridge costs the set nothing), polls every 10 ms with the set's buffers (1 s of
-//! samples by default) so it never blocks a publisher, and counts per service what it received,
+//! (so an idle bridge costs the set nothing), attaches as a tool with the service's largest
+//! buffer (1 s of samples by default), polls every 10 ms, never blocks a publisher (the set's
+//! services drop the oldest for a full subscriber), and counts per service what it received,
 //! sent, decimated and lost (missing `seq` values: its own buffer overflowed). It publishes a
 //! heartbeat on `hubwatch/stats` like every process of the set.
 
@@ -17,13 +18,16 @@ use crate::foxglove::{BridgeTopic, Decimator, LiveServer, TopicCounts, topics};
 use crate::latency::heartbeat::HEARTBEAT_PERIOD;
 use crate::latency::{Heartbeat, now_ns};
 use crate::stream::{StreamSet, TrackerConfig};
-use crate::transport::{IoxNode, signal};
+use crate::transport::{IoxNode, TransportError, signal};
 
 use super::any::{AnySubscriber, Message};
 use super::error::ToolError;
 
 /// How often the bridge drains its subscriptions: far inside the set's buffers.
 pub const POLL: Duration = Duration::from_millis(10);
+
+/// How often the bridge looks again for a wanted service that does not exist yet, ns.
+pub const RETRY_NS: u64 = 500_000_000;
 
 /// How to run the bridge.
 #[derive(Debug, Clone)]
@@ -76,6 +80,7 @@ struct Tap {
     decimator: Decimator,
     counts: TopicCounts,
     lost_before: u64,
+    retry_at_ns: u64,
 }
 
 impl Tap {
@@ -86,18 +91,23 @@ impl Tap {
         }
     }
 
-    /// Subscribes while a client wants the channel, and lets go when none does.
-    fn follow(&mut self, node: &IoxNode, cfg: &Config, wanted: bool) -> Result<(), ToolError> {
+    /// Subscribes while a client wants the channel, and lets go when none does. Attaches as
+    /// a tool (no QoS asked, the service's largest buffer: whatever rate the set was sized
+    /// for); a service nobody has created yet (no simulator: no truth) is tried again every
+    /// [`RETRY_NS`].
+    fn follow(&mut self, node: &IoxNode, wanted: bool, now: u64) -> Result<(), ToolError> {
         match (wanted, self.sub.is_some()) {
-            (true, false) => {
-                let qos = self
-                    .topic
-                    .kind
-                    .qos(cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
+            (true, false) if now >= self.retry_at_ns => {
                 let (name, kind) = (&self.topic.service, self.topic.kind);
-                self.sub = Some(AnySubscriber::open(node, name, kind, &qos, false)?);
-                self.decimator.reset();
-                self.counts.subscriptions += 1;
+                match AnySubscriber::attach(node, name, kind, false) {
+                    Ok(s) => {
+                        self.sub = Some(s);
+                        self.decimator.reset();
+                        self.counts.subscriptions += 1;
+                    }
+                    Err(TransportError::NotFound { .. }) => self.retry_at_ns = now + RETRY_NS,
+                    Err(e) => return Err(e.into()),
+                }
             }
             (false, true) => {
                 self.sub = None;
@@ -160,6 +170,7 @@ impl Bridge {
                 streams: StreamSet::new(TrackerConfig::any_rate()),
                 counts: TopicCounts::default(),
                 lost_before: 0,
+                retry_at_ns: 0,
             })
             .collect();
         let mut hb = Heartbeat::open(node, &o.name, Role::Other, o.restarts)?;
@@ -183,11 +194,11 @@ impl Bridge {
     /// many were received.
     ///
     /// # Errors
-    /// A subscription the set refuses (type or QoS mismatch), or a receive failure.
-    pub fn poll(&mut self, node: &IoxNode, cfg: &Config) -> Result<u64, ToolError> {
+    /// A subscription the set refuses (a type mismatch), or a receive failure.
+    pub fn poll(&mut self, node: &IoxNode) -> Result<u64, ToolError> {
         let mut total = 0;
         for (i, tap) in self.taps.iter_mut().enumerate() {
-            tap.follow(node, cfg, self.server.wanted(i))?;
+            tap.follow(node, self.server.wanted(i), now_ns())?;
             let Some(sub) = tap.sub.as_ref() else {
                 continue;
             };
@@ -245,13 +256,12 @@ impl Bridge {
     pub fn run_until(
         mut self,
         node: &IoxNode,
-        cfg: &Config,
         end_ns: Option<u64>,
     ) -> Result<BridgeReport, ToolError> {
         let hb_ns = HEARTBEAT_PERIOD.as_nanos() as u64;
         let mut next_hb = now_ns() + hb_ns;
         loop {
-            self.poll(node, cfg)?;
+            self.poll(node)?;
             let now = now_ns();
             if now >= next_hb {
                 next_hb = now + hb_ns;
@@ -261,7 +271,7 @@ impl Bridge {
                 break;
             }
         }
-        self.poll(node, cfg)?;
+        self.poll(node)?;
         self.beat(true)?;
         let report = BridgeReport {
             port: self.server.port(),

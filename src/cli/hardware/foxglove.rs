@@ -77,7 +77,7 @@ impl FoxgloveArgs {
             bridge.port()
         );
         let end = self.duration.map(|d| now_ns() + (d * 1e9) as u64);
-        let r = bridge.run_until(&node, &cfg, end)?;
+        let r = bridge.run_until(&node, end)?;
         if self.json {
             writeln!(out, "{}", serde_json::to_string_pretty(&r)?)?;
             return Ok(());
