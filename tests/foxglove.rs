@@ -14,7 +14,7 @@ mod launcher_support;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use hubwatch::transport::{create_node, service_exists};
 use launcher_support::*;
