@@ -85,14 +85,19 @@ struct Tool {
 }
 
 impl Tool {
-    fn start(hubwatch: &Path, prefix: &str, args: &[&str]) -> anyhow::Result<(Tool, Option<std::process::ChildStderr>)> {
+    fn start(
+        hubwatch: &Path,
+        prefix: &str,
+        args: &[&str],
+        stderr: Stdio,
+    ) -> anyhow::Result<(Tool, Option<std::process::ChildStderr>)> {
         let mut child = Command::new(hubwatch)
             .args(args)
             .env("HUBWATCH_PREFIX", prefix)
             .env_remove("HUBWATCH_CONFIG")
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
+            .stderr(stderr)
             .spawn()
             .with_context(|| format!("starting hubwatch {}", args.join(" ")))?;
         let mut stdout = child.stdout.take();
@@ -183,14 +188,20 @@ pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<Observers
         let mcap = dir.path().join("observed.mcap");
         let mcap = mcap.to_string_lossy();
         let rec_args = ["record", "--force", "--json", "--duration", &d, "--out", &mcap];
-        let (rec, _) = Tool::start(hubwatch, &prefix, &rec_args)?;
+        // The recorder's stderr goes to a file: a closed pipe would fail its messages.
+        let rec_err = std::fs::File::create(dir.path().join("record.err"))?;
+        let (rec, _) = Tool::start(hubwatch, &prefix, &rec_args, Stdio::from(rec_err))?;
         let fox_args = ["foxglove", "--listen", "127.0.0.1:0", "--json", "--duration", &d];
-        let (fox, err) = Tool::start(hubwatch, &prefix, &fox_args)?;
+        let (fox, err) = Tool::start(hubwatch, &prefix, &fox_args, Stdio::piped())?;
         let viewer = Viewer::connect(bridge_port(err)?)?;
         std::thread::sleep(Duration::from_secs(1));
         let gaps_with = measure(&node, &sub, secs, &mut with)?;
         let viewer_received = viewer.finish()?;
-        let recorder = rec.report(Duration::from_secs(30));
+        let mut recorder = rec.report(Duration::from_secs(30));
+        if !recorder.is_array() {
+            let why = std::fs::read_to_string(dir.path().join("record.err")).unwrap_or_default();
+            recorder = serde_json::json!({ "failed": why.trim() });
+        }
         let bridge = fox.report(Duration::from_secs(30));
         std::thread::sleep(Duration::from_secs(1));
         gaps_without += measure(&node, &sub, secs, &mut without)?;
@@ -248,6 +259,9 @@ pub fn render(r: &ObserversResult) -> String {
         r.gaps_without,
         r.gaps_with
     );
+    if let Some(why) = rec["failed"].as_str() {
+        s += &format!("  record FAILED: {why}\n");
+    }
     s += &format!(
         "  record: {} written, {} lost, {} dropped by the recorder; foxglove: {} sent, {} lost; \
          viewer received {}\n",
