@@ -55,7 +55,10 @@ fn realtime_ns() -> u64 {
 /// The port in the first `ws://127.0.0.1:PORT` of `text`.
 fn port_in(text: &str) -> Option<u16> {
     let at = text.find("ws://127.0.0.1:")? + "ws://127.0.0.1:".len();
-    let digits: String = text[at..].chars().take_while(char::is_ascii_digit).collect();
+    let digits: String = text[at..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
     digits.parse().ok()
 }
 
@@ -116,7 +119,10 @@ fn assert_advertised(got: &[Value], topics: &[&str]) {
             "{c}"
         );
     }
-    let tip = chans.iter().find(|c| c["topic"] == "/hubwatch/tip").unwrap();
+    let tip = chans
+        .iter()
+        .find(|c| c["topic"] == "/hubwatch/tip")
+        .unwrap();
     assert_eq!(tip["schemaName"], "hubwatch/msg/TipEstimate");
     // The advertised schema is the contract's generated ros2msg text, byte for byte.
     assert_eq!(
@@ -154,7 +160,12 @@ fn a_websockets_client_decodes_the_bridges_cdr_and_its_deflection_equals_echo_js
         bridge.dump()
     );
     let port = port.unwrap();
-    let topics = ["/hubwatch/tip", "/hubwatch/bolts", "/hubwatch/stats", "/hubwatch/accel/0"];
+    let topics = [
+        "/hubwatch/tip",
+        "/hubwatch/bolts",
+        "/hubwatch/stats",
+        "/hubwatch/accel/0",
+    ];
     let t0 = realtime_ns();
     let mut py_client = client(&py, port, "6", &topics);
     assert!(
@@ -165,7 +176,9 @@ fn a_websockets_client_decodes_the_bridges_cdr_and_its_deflection_equals_echo_js
     );
     // The bridge subscribes to the set once the server has the client's subscription.
     assert!(
-        wait_until(EVENT, || bridge.stderr().contains("subscribed to /hubwatch/tip")),
+        wait_until(EVENT, || bridge
+            .stderr()
+            .contains("subscribed to /hubwatch/tip")),
         "{}",
         bridge.dump()
     );
@@ -185,7 +198,11 @@ fn a_websockets_client_decodes_the_bridges_cdr_and_its_deflection_equals_echo_js
     );
     let t1 = realtime_ns();
     bridge.signal(libc::SIGINT);
-    assert!(bridge.wait(EVENT).is_some_and(|s| s.success()), "{}", bridge.dump());
+    assert!(
+        bridge.wait(EVENT).is_some_and(|s| s.success()),
+        "{}",
+        bridge.dump()
+    );
     set.signal(libc::SIGINT);
     let _ = set.wait(EVENT);
 
@@ -209,17 +226,33 @@ fn a_websockets_client_decodes_the_bridges_cdr_and_its_deflection_equals_echo_js
         }
         assert!(e["deflection_m"].is_f64(), "{e}");
         let lt = d["log_time"].as_u64().expect("log_time");
-        assert!((t0 - 5_000_000_000..=t1).contains(&lt), "log_time {lt} is not wall-clock");
+        assert!(
+            (t0 - 5_000_000_000..=t1).contains(&lt),
+            "log_time {lt} is not wall-clock"
+        );
         compared += 1;
     }
-    assert!(compared >= 100, "only {compared} echoed estimates to compare");
+    assert!(
+        compared >= 100,
+        "only {compared} echoed estimates to compare"
+    );
     // Bolts and stats decode too; acceleration comes one in five.
     let bolts = decoded_by_seq(&got, "/hubwatch/bolts");
-    assert!(bolts.values().all(|b| b["fields"]["bolt_id"].as_u64().is_some()), "{bolts:?}");
-    assert!(!bolts.is_empty(), "no bolt status decoded");
-    let stats: Vec<&Value> = got.iter().filter(|v| v["topic"] == "/hubwatch/stats").collect();
     assert!(
-        stats.iter().any(|v| v["fields"]["name"].as_array().is_some_and(|n| n.len() == 32)),
+        bolts
+            .values()
+            .all(|b| b["fields"]["bolt_id"].as_u64().is_some()),
+        "{bolts:?}"
+    );
+    assert!(!bolts.is_empty(), "no bolt status decoded");
+    let stats: Vec<&Value> = got
+        .iter()
+        .filter(|v| v["topic"] == "/hubwatch/stats")
+        .collect();
+    assert!(
+        stats.iter().any(|v| v["fields"]["name"]
+            .as_array()
+            .is_some_and(|n| n.len() == 32)),
         "no heartbeat decoded"
     );
     let report: Value = serde_json::from_str(&bridge.stdout()).expect("bridge report JSON");
@@ -230,14 +263,22 @@ fn a_websockets_client_decodes_the_bridges_cdr_and_its_deflection_equals_echo_js
             .cloned()
             .unwrap_or_else(|| panic!("{t} not in {report}"))
     };
-    let accel: Vec<u64> = decoded_by_seq(&got, "/hubwatch/accel/0").into_keys().collect();
+    let accel: Vec<u64> = decoded_by_seq(&got, "/hubwatch/accel/0")
+        .into_keys()
+        .collect();
     assert!(accel.len() > 10, "{} accel samples", accel.len());
     if line("/hubwatch/accel/0")["lost"] == 0 {
-        assert!(accel.windows(2).all(|w| w[1] - w[0] == 5), "not 1 in 5: {accel:?}");
+        assert!(
+            accel.windows(2).all(|w| w[1] - w[0] == 5),
+            "not 1 in 5: {accel:?}"
+        );
     }
     let tip = line("/hubwatch/tip");
     let counts = got.iter().find(|v| v["event"] == "done").expect("done")["counts"].clone();
-    assert!(tip["sent"].as_u64() >= counts["/hubwatch/tip"].as_u64(), "{tip} {counts}");
+    assert!(
+        tip["sent"].as_u64() >= counts["/hubwatch/tip"].as_u64(),
+        "{tip} {counts}"
+    );
     assert_eq!(tip["subscriptions"], 1, "{tip}");
     // Truth is advertised but nobody subscribed: the bridge never subscribed to it.
     assert_eq!(line("/hubwatch/truth/tip")["subscriptions"], 0);
@@ -264,7 +305,11 @@ fn the_bridge_runs_as_the_sets_optional_process_with_a_heartbeat() {
     );
     let mut py_client = client(&py, port.unwrap(), "2", &["/hubwatch/tip"]);
     let status = py_client.wait(EVENT);
-    assert!(status.is_some_and(|s| s.success()), "client: {}", py_client.dump());
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "client: {}",
+        py_client.dump()
+    );
     set.signal(libc::SIGINT);
     assert!(set.wait(EVENT).is_some(), "{}", set.dump());
     let got = lines(&py_client.stdout());
@@ -276,7 +321,9 @@ fn the_bridge_runs_as_the_sets_optional_process_with_a_heartbeat() {
     let fox = proc(&summary, "foxglove");
     assert_eq!(fox["restarts"], 0, "{fox}");
     assert!(
-        fox["published"].as_u64().is_some_and(|n| n >= tips.len() as u64),
+        fox["published"]
+            .as_u64()
+            .is_some_and(|n| n >= tips.len() as u64),
         "the heartbeat counts what it sent: {fox}"
     );
 }

@@ -58,22 +58,28 @@ fn measure(
     let t_end = now_ns() + (secs * 1e9) as u64;
     let (mut gaps, mut last) = (0u64, None::<u64>);
     let inputs = Inputs::new().with(sub);
-    run_loop::<anyhow::Error>(node, WaitMode::Block, &inputs, Duration::from_millis(50), |w| {
-        if now_ns() >= t_end {
-            return Ok(Activity::Stop);
-        }
-        if w == Wake::Tick {
-            return Ok(Activity::Idle);
-        }
-        while let Some(e) = sub.receive()? {
-            if let Some(l) = last {
-                gaps += e.source_seq.saturating_sub(l + 1);
+    run_loop::<anyhow::Error>(
+        node,
+        WaitMode::Block,
+        &inputs,
+        Duration::from_millis(50),
+        |w| {
+            if now_ns() >= t_end {
+                return Ok(Activity::Stop);
             }
-            last = Some(e.source_seq);
-            h.record(e.t_est_ns.saturating_sub(e.t_acq_ns));
-        }
-        Ok(Activity::Busy)
-    })?;
+            if w == Wake::Tick {
+                return Ok(Activity::Idle);
+            }
+            while let Some(e) = sub.receive()? {
+                if let Some(l) = last {
+                    gaps += e.source_seq.saturating_sub(l + 1);
+                }
+                last = Some(e.source_seq);
+                h.record(e.t_est_ns.saturating_sub(e.t_acq_ns));
+            }
+            Ok(Activity::Busy)
+        },
+    )?;
     Ok(gaps)
 }
 
@@ -109,7 +115,13 @@ impl Tool {
             s
         });
         let err = child.stderr.take();
-        Ok((Tool { child, out: Some(out) }, err))
+        Ok((
+            Tool {
+                child,
+                out: Some(out),
+            },
+            err,
+        ))
     }
 
     /// Waits for the exit (the tools run with `--duration`) and parses the JSON report.
@@ -120,7 +132,11 @@ impl Tool {
         }
         let _ = self.child.kill();
         let _ = self.child.wait();
-        let text = self.out.take().and_then(|t| t.join().ok()).unwrap_or_default();
+        let text = self
+            .out
+            .take()
+            .and_then(|t| t.join().ok())
+            .unwrap_or_default();
         serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text))
     }
 }
@@ -161,7 +177,9 @@ fn bridge_port(err: Option<std::process::ChildStderr>) -> anyhow::Result<u16> {
 /// A set, recorder, bridge or viewer that cannot start.
 pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<ObserversResult> {
     let prefix = unique_prefix();
-    let dir = tempfile::Builder::new().prefix("hubwatch-observers").tempdir()?;
+    let dir = tempfile::Builder::new()
+        .prefix("hubwatch-observers")
+        .tempdir()?;
     let cfg_path = dir.path().join("set.toml");
     let json_path = dir.path().join("summary.json");
     std::fs::write(
@@ -187,11 +205,26 @@ pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<Observers
         let d = format!("{:.1}", secs + 4.0);
         let mcap = dir.path().join("observed.mcap");
         let mcap = mcap.to_string_lossy();
-        let rec_args = ["record", "--force", "--json", "--duration", &d, "--out", &mcap];
+        let rec_args = [
+            "record",
+            "--force",
+            "--json",
+            "--duration",
+            &d,
+            "--out",
+            &mcap,
+        ];
         // The recorder's stderr goes to a file: a closed pipe would fail its messages.
         let rec_err = std::fs::File::create(dir.path().join("record.err"))?;
         let (rec, _) = Tool::start(hubwatch, &prefix, &rec_args, Stdio::from(rec_err))?;
-        let fox_args = ["foxglove", "--listen", "127.0.0.1:0", "--json", "--duration", &d];
+        let fox_args = [
+            "foxglove",
+            "--listen",
+            "127.0.0.1:0",
+            "--json",
+            "--duration",
+            &d,
+        ];
         let (fox, err) = Tool::start(hubwatch, &prefix, &fox_args, Stdio::piped())?;
         let viewer = Viewer::connect(bridge_port(err)?)?;
         std::thread::sleep(Duration::from_secs(1));

@@ -62,7 +62,8 @@ impl Viewer {
             .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse()?);
         let tcp = TcpStream::connect(("127.0.0.1", port)).with_context(|| url.clone())?;
         tcp.set_read_timeout(Some(Duration::from_secs(10)))?;
-        let (mut ws, _) = tungstenite::client(req, tcp).map_err(|e| anyhow::anyhow!("{url}: {e}"))?;
+        let (mut ws, _) =
+            tungstenite::client(req, tcp).map_err(|e| anyhow::anyhow!("{url}: {e}"))?;
         let channels = subscribe_all(&mut ws)?;
         ws.get_ref()
             .set_read_timeout(Some(Duration::from_millis(100)))?;

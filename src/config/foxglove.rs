@@ -66,13 +66,19 @@ impl FoxgloveConfig {
         if !(1..=100_000).contains(&self.accel_decimate) {
             return Err(invalid(
                 "accel_decimate",
-                format!("{} is out of range: allowed 1 ..= 100000", self.accel_decimate),
+                format!(
+                    "{} is out of range: allowed 1 ..= 100000",
+                    self.accel_decimate
+                ),
             ));
         }
         if !(64..=1_000_000).contains(&self.client_backlog) {
             return Err(invalid(
                 "client_backlog",
-                format!("{} is out of range: allowed 64 ..= 1000000", self.client_backlog),
+                format!(
+                    "{} is out of range: allowed 64 ..= 1000000",
+                    self.client_backlog
+                ),
             ));
         }
         Ok(())
@@ -110,7 +116,10 @@ mod tests {
 
     #[test]
     fn bad_values_name_the_key_and_line() {
-        assert_eq!(split_listen("127.0.0.1:8765"), Ok(("127.0.0.1".into(), 8765)));
+        assert_eq!(
+            split_listen("127.0.0.1:8765"),
+            Ok(("127.0.0.1".into(), 8765))
+        );
         assert_eq!(split_listen("[::1]:0"), Ok(("::1".into(), 0)));
         for bad in ["8765", ":8765", "h:70000", "h:x"] {
             assert!(split_listen(bad).is_err(), "{bad}");

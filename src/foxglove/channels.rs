@@ -68,7 +68,11 @@ pub fn topics(sensor_id: u32, accel_decimate: u32) -> Vec<BridgeTopic> {
         (service::STATS.to_string(), ServiceKind::Stats, 1),
         (service::TRUTH_TIP.to_string(), ServiceKind::TruthTip, 1),
         (service::TRUTH_BOLTS.to_string(), ServiceKind::TruthBolts, 1),
-        (service::accel(sensor_id), ServiceKind::Accel, accel_decimate),
+        (
+            service::accel(sensor_id),
+            ServiceKind::Accel,
+            accel_decimate,
+        ),
     ]
     .into_iter()
     .map(|(s, k, d)| BridgeTopic::new(s, k, d))
@@ -160,7 +164,11 @@ mod tests {
         for b in &t {
             assert_eq!(b.message_encoding, "cdr");
             assert_eq!(b.schema_encoding, "ros2msg");
-            assert!(b.schema_name.starts_with("hubwatch/msg/"), "{}", b.schema_name);
+            assert!(
+                b.schema_name.starts_with("hubwatch/msg/"),
+                "{}",
+                b.schema_name
+            );
             // The same schema `record` writes, and a field line per contract field.
             assert_eq!(
                 b.schema.as_bytes(),
@@ -169,7 +177,11 @@ mod tests {
             assert!(b.type_name.starts_with("hubwatch."), "{}", b.type_name);
         }
         assert_eq!(t[0].schema_name, "hubwatch/msg/TipEstimate");
-        assert!(t[0].schema.contains("float64 deflection_m\n"), "{}", t[0].schema);
+        assert!(
+            t[0].schema.contains("float64 deflection_m\n"),
+            "{}",
+            t[0].schema
+        );
         assert!(t[0].schema.contains("uint32 reserved\n"));
         assert_eq!((t[0].decimate, t[5].decimate), (1, 10));
         assert_eq!(t[5].metadata()["hubwatch.type"], "hubwatch.AccelSample.v1");
@@ -201,7 +213,8 @@ mod tests {
         paths(&layout, &mut found);
         assert!(found.len() >= 10, "{found:?}");
         let served = topics(0, 10);
-        let has = |schema: &str, field: &str| schema.lines().any(|l| l.ends_with(&format!(" {field}")));
+        let has =
+            |schema: &str, field: &str| schema.lines().any(|l| l.ends_with(&format!(" {field}")));
         for p in &found {
             let t = served
                 .iter()
@@ -217,10 +230,18 @@ mod tests {
             }
             if let Some(field) = rest.strip_prefix('.') {
                 let field = field.split('.').next().unwrap_or_default();
-                assert!(has(&t.schema, field), "{p}: {} has no field {field}", t.schema_name);
+                assert!(
+                    has(&t.schema, field),
+                    "{p}: {} has no field {field}",
+                    t.schema_name
+                );
             }
         }
-        for want in ["/hubwatch/tip.deflection_m", "/hubwatch/truth/tip.deflection_m", "/hubwatch/bolts"] {
+        for want in [
+            "/hubwatch/tip.deflection_m",
+            "/hubwatch/truth/tip.deflection_m",
+            "/hubwatch/bolts",
+        ] {
             assert!(found.iter().any(|p| p == want), "the layout lacks {want}");
         }
     }

@@ -203,7 +203,8 @@ impl Bridge {
                 continue;
             };
             let (server, buf, offset) = (&self.server, &mut self.buf, self.offset_ns);
-            let (counts, streams, decimator) = (&mut tap.counts, &mut tap.streams, &mut tap.decimator);
+            let (counts, streams, decimator) =
+                (&mut tap.counts, &mut tap.streams, &mut tap.decimator);
             let hb = &mut self.hb;
             let tip = tap.topic.kind == ServiceKind::Tip;
             total += sub.drain(|m, origin| {
@@ -239,7 +240,8 @@ impl Bridge {
     fn beat(&mut self, last: bool) -> Result<(), ToolError> {
         let t = self.totals();
         let c = &mut self.hb.counters;
-        (c.received, c.published, c.dropped, c.invalid) = (t.received, t.sent, t.lost, t.unencodable);
+        (c.received, c.published, c.dropped, c.invalid) =
+            (t.received, t.sent, t.lost, t.unencodable);
         if last {
             self.hb.publish_final()?;
         } else {
