@@ -157,7 +157,7 @@ fn bridge_port(err: Option<std::process::ChildStderr>) -> anyhow::Result<u16> {
             if let Some(at) = line.find("ws://") {
                 let rest = &line[at + 5..];
                 let port = rest
-                    .split(|c: char| c == ' ' || c == '(')
+                    .split([' ', '('])
                     .next()
                     .and_then(|hp| hp.rsplit(':').next())
                     .and_then(|p| p.parse::<u16>().ok());
