@@ -188,4 +188,47 @@ mod tests {
         assert!("linear".parse::<InputHold>().is_err());
         assert_eq!(InputHold::Foh.to_string(), "foh");
     }
+
+    /// D′ of `blade-1m-tip` at 1 kHz by an independent route: the modal closed form. D′ = CΛ + D
+    /// is the accelerometer reading at the end of one sample of a unit force ramp 0 → 1 from
+    /// rest (x(T) = Λ, u(T) = 1). With classical (Rayleigh) damping each mode is an SDOF
+    /// η″ + cη′ + ω²η = g·t/T, solved exactly: particular part (g/ω²)(t − c/ω²)/T plus
+    /// A₁e^{λ₁t} + A₂e^{λ₂t} for rest initial conditions, and y(T) = Σ aᵢηᵢ″(T).
+    #[test]
+    fn foh_feedthrough_of_the_blade_tip_matches_the_modal_closed_form() {
+        use crate::model::{Preset, modes};
+        use nalgebra::Complex;
+        let sys = Preset::Blade1mTip.spec().second_order().unwrap();
+        let md = modes(&sys.k, &sys.m).unwrap();
+        let phi = &md.shapes;
+        let modal_c = phi.transpose() * &sys.c * phi;
+        let t = 1e-3;
+        let (mut d_zoh, mut d_foh) = (0.0, 0.0);
+        for i in 0..md.omega_rps.len() {
+            for j in 0..md.omega_rps.len() {
+                if i != j {
+                    // Rayleigh damping is classical: the modes do not couple.
+                    assert!(modal_c[(i, j)].abs() < 1e-8 * modal_c[(i, i)].abs());
+                }
+            }
+            let (w, c) = (md.omega_rps[i], modal_c[(i, i)]);
+            let g = phi.column(i).dot(&sys.s_p);
+            let a = phi.column(i).dot(&sys.s_a);
+            d_zoh += a * g;
+            let disc = Complex::new(c * c - 4.0 * w * w, 0.0).sqrt();
+            let (l1, l2) = ((-c + disc) * 0.5, (-c - disc) * 0.5);
+            let (s0, v0) = (g * c / (w.powi(4) * t), -g / (w * w * t));
+            let a1 = (v0 - l2 * s0) / (l1 - l2);
+            let a2 = -a1 + s0;
+            let acc = a1 * l1 * l1 * (l1 * t).exp() + a2 * l2 * l2 * (l2 * t).exp();
+            d_foh += a * acc.re;
+        }
+        let cm = ContinuousModel::from_second_order(&sys).unwrap();
+        let dm = foh(&cm, 1000.0).unwrap();
+        assert!((cm.d - d_zoh).abs() < 1e-9 * cm.d, "D {} vs modal {d_zoh}", cm.d);
+        assert!((dm.d - d_foh).abs() < 1e-6 * d_foh.abs(), "D′ {} vs modal {d_foh}", dm.d);
+        // 7.07, not the ≈ 11.9 SCIENCE §2a quoted (see docs/accuracy.md).
+        assert!((dm.d - 7.07).abs() < 0.01, "{}", dm.d);
+    }
+
 }
