@@ -650,3 +650,54 @@ fn record_and_hz_on_bolts_see_one_gap_free_stream_for_all_bolts() {
     bolts.dedup();
     assert!(bolts.len() >= 2, "one bolt only: {msgs:?}");
 }
+
+/// Issue 15.5: `tip_accuracy` in the summary names the filter, the truth and the band, and says
+/// of every number whether it is raw or band (causal while running, zero-phase at the end).
+#[test]
+fn the_summary_names_the_tip_accuracy_filter_truth_band_and_scale() {
+    let _g = serial();
+    let p = TestPrefix::new();
+    let s = scratch(&p, FAST_SCENARIO);
+    let (status, out, err) = up(&p, &s, &["--duration", "15"]).finish(Duration::from_secs(90));
+    assert!(
+        status.is_some_and(|st| st.success()),
+        "up failed:\n{out}\n{err}"
+    );
+    let sum = read_summary(&s);
+    let a = &sum["tip_accuracy"];
+    let embedded = hubwatch::config::Config::load(None).unwrap();
+    assert_eq!(a["filter"], embedded.tip.filter.to_string(), "{a}");
+    assert_eq!(a["preset"], embedded.tip.preset.to_string(), "{a}");
+    assert_eq!(a["rate_hz"].as_f64(), Some(embedded.stream.accel_rate_hz));
+    assert!(
+        a["truth"].as_str().unwrap().starts_with("simulator"),
+        "{a}"
+    );
+    assert!(a["band"].as_str().unwrap().contains("high-pass"), "{a}");
+    // f1/3 of blade-1m-tip (f1 ≈ 5.96 Hz, SCIENCE §5).
+    let cutoff = a["band_cutoff_hz"].as_f64().unwrap();
+    assert!((cutoff - 5.957 / 3.0).abs() < 0.02, "{cutoff}");
+    let matched = a["matched"].as_u64().unwrap();
+    assert!(matched > 0, "{a}");
+    assert_eq!(a["raw"]["scale"], "raw");
+    assert!(a["raw"]["nrmse_pct"].as_f64().unwrap().is_finite());
+    // The causal band score starts after 3/f_c (15 230 samples at 10 kHz).
+    let warm = (3.0 * 10_000.0 / cutoff).ceil() as u64;
+    if matched > warm {
+        assert_eq!(a["causal_band"]["scale"], "band", "{a}");
+        assert!(a["causal_band"]["how"].as_str().unwrap().contains("causal"));
+        assert!(a["causal_band"]["nrmse_pct"].as_f64().unwrap().is_finite());
+    }
+    // The zero-phase score needs 4·3/f_c of record; the impulse chain gives per-event errors.
+    if matched >= 4 * warm {
+        let z = &a["zero_phase_band"];
+        assert_eq!(z["scale"], "band", "{a}");
+        assert!(z["how"].as_str().unwrap().contains("zero-phase"));
+        assert!(z["peak_error_pct"].as_f64().unwrap().is_finite());
+        assert!(z["events"]["n"].as_u64().unwrap() >= 1, "{a}");
+    } else {
+        assert!(a["zero_phase_band"].is_null(), "{a}");
+    }
+    drop(s);
+    assert!(p.leftovers().is_empty(), "{:?}", p.leftovers());
+}

@@ -149,24 +149,26 @@ pub struct EstimateArgs {
     /// Sample rate of the input, Hz.
     #[arg(long, default_value_t = 1000.0)]
     pub rate_hz: f64,
-    /// Accelerometer noise σ, m/s² (the `sigma_v_mps2` of the truth CSV's comment line).
+    /// Accelerometer noise σ per sample at --rate-hz, m/s² (the `sigma_v_mps2` of the truth
+    /// CSV's comment line); converted to a density over the Nyquist band.
     #[arg(long, default_value_t = 0.6)]
     pub sigma_v_mps2: f64,
-    /// Assumed RMS of the unknown force, N.
-    #[arg(long, default_value_t = 1.0)]
-    pub sigma_u_n: f64,
+    /// The unknown force's one-sided white PSD, N²/Hz (2e-3: σ_u = 1 N at 1 kHz).
+    #[arg(long, default_value_t = 2e-3)]
+    pub force_psd_n2_per_hz: f64,
     /// GDM drift-control high-pass, Hz (default f1/10; 0 = off).
     #[arg(long)]
     pub hp_cutoff_hz: Option<f64>,
     /// Model updating: fit E to this first natural frequency, Hz.
     #[arg(long)]
     pub calibrate_f1_hz: Option<f64>,
-    /// DM-AKF force random-walk σ per sample, N.
-    #[arg(long, default_value_t = 3.0)]
-    pub input_walk_n: f64,
-    /// DM-AKF dummy zero-deflection measurement σ, m (4–10× the expected peak).
-    #[arg(long, default_value_t = 0.1)]
-    pub dummy_sigma_m: f64,
+    /// DM-AKF force random-walk intensity, N/√s (per sample: w/√f_s); default `[tip]`'s.
+    #[arg(long)]
+    pub force_walk_n_per_rts: Option<f64>,
+    /// DM-AKF dummy zero-deflection noise density, m·√s (per sample: s_d·√f_s); default
+    /// `[tip]`'s.
+    #[arg(long)]
+    pub dummy_sigma_m_rts: Option<f64>,
     /// The filter model's input hold: zoh (force held over a sample) or foh (linear between
     /// samples; GDM always runs zoh).
     #[arg(long, default_value = "zoh")]
@@ -191,21 +193,22 @@ impl EstimateArgs {
     /// # Errors
     /// Bad input file or line, invalid filter configuration, unwritable output.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
-        let config = TipFilterConfig {
+        let d = TipFilterConfig::default();
+        let mut config = TipFilterConfig {
             preset: self.preset,
             filter: self.filter,
             rate_hz: self.rate_hz,
-            sigma_u_n: self.sigma_u_n,
-            sigma_v_mps2: self.sigma_v_mps2,
+            force_psd_n2_per_hz: self.force_psd_n2_per_hz,
             hp_cutoff_hz: self.hp_cutoff_hz,
             calibrate_f1_hz: self.calibrate_f1_hz,
-            input_walk_n: self.input_walk_n,
-            dummy_sigma_m: self.dummy_sigma_m,
+            force_walk_n_per_rts: self.force_walk_n_per_rts.unwrap_or(d.force_walk_n_per_rts),
+            dummy_sigma_m_rts: self.dummy_sigma_m_rts.unwrap_or(d.dummy_sigma_m_rts),
             input_hold: self.input_hold,
             full_scale_mps2: self.full_scale_mps2,
             guard_deflection_m: self.guard_deflection_m,
-            ..TipFilterConfig::default()
+            ..d
         };
+        config.set_sensor_sigma(self.sigma_v_mps2);
         let (accel, times) = read_accel_csv(&self.input)?;
         let model = FilterModel::new(&config).context("building the filter model")?;
         let mut filter = build_from_model(&config, &model).context("designing the filter")?;
@@ -293,11 +296,11 @@ mod tests {
             filter: FilterKind::Sskf,
             rate_hz: 1000.0,
             sigma_v_mps2: 2.0,
-            sigma_u_n: 1.0,
+            force_psd_n2_per_hz: 2e-3,
             hp_cutoff_hz: None,
             calibrate_f1_hz: None,
-            input_walk_n: 3.0,
-            dummy_sigma_m: 0.1,
+            force_walk_n_per_rts: None,
+            dummy_sigma_m_rts: None,
             input_hold: InputHold::Foh,
             full_scale_mps2: 2000.0,
             guard_deflection_m: 10.0,

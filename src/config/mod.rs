@@ -167,7 +167,10 @@ mod tests {
         // A table inside a section merges key by key.
         let c = Config::from_toml_str("[tip]\nfilter = \"tvkf\"\n", "t").expect("valid");
         assert_eq!(c.tip.filter, crate::kalman::FilterKind::Tvkf);
-        assert_eq!(c.tip.sigma_v_mps2, embedded.tip.sigma_v_mps2);
+        assert_eq!(
+            c.tip.accel_noise_mps2_per_rthz,
+            embedded.tip.accel_noise_mps2_per_rthz
+        );
     }
 
     #[test]

@@ -110,8 +110,22 @@ impl Config {
     /// filter that ignores every sample).
     fn validate_tip(&self) -> Result<(), ConfigError> {
         let t = &self.tip;
-        range("tip.sigma_u_n", t.sigma_u_n, 1e-6, 1e6, "N")?;
-        range("tip.sigma_v_mps2", t.sigma_v_mps2, 1e-6, 1e3, "m/s²")?;
+        if let Some((key, why)) = t.per_sample_key() {
+            return Err(ConfigError::Invalid {
+                key: format!("tip.{key}"),
+                why,
+            });
+        }
+        range("tip.force_psd_n2_per_hz", t.force_psd_n2_per_hz, 1e-12, 1e6, "N²/Hz")?;
+        range(
+            "tip.accel_noise_mps2_per_rthz",
+            t.accel_noise_mps2_per_rthz,
+            1e-9,
+            1e2,
+            "m/s²/√Hz",
+        )?;
+        range("tip.force_walk_n_per_rts", t.force_walk_n_per_rts, 1e-9, 1e9, "N/√s")?;
+        range("tip.dummy_sigma_m_rts", t.dummy_sigma_m_rts, 1e-12, 1e3, "m·√s")?;
         range("tip.model_error_ratio", t.model_error_ratio, 0.0, 10.0, "")
     }
 

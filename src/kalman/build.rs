@@ -49,8 +49,8 @@ pub fn build_from_model(
         }
         FilterKind::DmAkf => Box::new(DmAkf::new(
             model,
-            config.input_walk_n,
-            config.dummy_sigma_m,
+            config.walk_per_sample(),
+            config.dummy_per_sample(),
         )?),
     };
     Ok(Box::new(Guarded::new(

@@ -12,19 +12,26 @@ use crate::model::Preset;
 /// preset = "blade-1m-tip"   # lab-beam | blade-1m | blade-1m-tip | smd-2dof
 /// filter = "sskf"           # sskf | tvkf | gdm | dm-akf
 /// rate_hz = 1000.0          # sample rate, 1 Hz – 50 kHz
-/// sigma_u_n = 1.0           # assumed RMS of the unknown force, N (> 0)
-/// sigma_v_mps2 = 0.6        # accelerometer noise σ, m/s² (> 0)
+/// force_psd_n2_per_hz = 2e-3            # unknown force: one-sided white PSD, N²/Hz (> 0)
+/// accel_noise_mps2_per_rthz = 0.0268     # accelerometer noise density, m/s²/√Hz (> 0)
 /// model_error_ratio = 1e-3  # q_f/σ_u of the model-error forces (≥ 0)
 /// # n_elements = 5          # override the preset mesh
 /// # modes = 6               # keep only the first k modes
 /// # calibrate_f1_hz = 5.9   # model updating: fit E to this f1
 /// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
-/// input_walk_n = 3.0        # DM-AKF force random-walk σ per sample, N
-/// dummy_sigma_m = 0.1       # DM-AKF dummy-deflection σ, m (4–10× the expected peak)
+/// force_walk_n_per_rts = 300.0           # DM-AKF force random walk, N/√s
+/// dummy_sigma_m_rts = 3.16e-2            # DM-AKF dummy-deflection noise, m·√s
 /// input_hold = "zoh"        # the force between samples: zoh (held) | foh (linear)
 /// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
 /// guard_deflection_m = 10.0 # an estimate beyond this (or non-finite) resets the filter
 /// ```
+///
+/// Every noise setting is a continuous-time spectral density, converted to the per-sample
+/// value at `rate_hz` inside the filter design (docs/accuracy.md, "Rate-free tuning"), so one
+/// configuration means the same filter at 1, 10 or 50 kHz: σ_u² = G_u·f_s/2,
+/// σ_v = n_a·√(f_s/2), q_u = w²/f_s (random walk), σ_d = s_d·√f_s (dummy measurement).
+/// The round-1 per-sample keys (`sigma_u_n`, `sigma_v_mps2`, `input_walk_n`,
+/// `dummy_sigma_m`) are refused with the converted value in the message.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TipFilterConfig {
@@ -34,11 +41,13 @@ pub struct TipFilterConfig {
     pub filter: FilterKind,
     /// Sample rate, Hz (1 – 50 000).
     pub rate_hz: f64,
-    /// Assumed RMS of the unknown force, N (> 0).
-    pub sigma_u_n: f64,
-    /// Accelerometer noise σ, m/s² (> 0). Default 0.6: 5 % of the RMS tip acceleration of
-    /// the 1 N chirp on `blade-1m-tip` (`hubwatch simulate tip` prints it).
-    pub sigma_v_mps2: f64,
+    /// The unknown force's one-sided power spectral density, N²/Hz (> 0), white up to the
+    /// Nyquist frequency: per sample σ_u² = G_u·f_s/2. Default 2e-3: σ_u = 1 N at 1 kHz.
+    pub force_psd_n2_per_hz: f64,
+    /// Accelerometer noise density, m/s²/√Hz (> 0): per sample σ_v = n_a·√(f_s/2) (a σ stated
+    /// at a bandwidth B is n_a = σ/√B). Default 0.0268: σ_v = 0.6 m/s² at 1 kHz, 5 % of the
+    /// RMS tip acceleration of the 1 N chirp on `blade-1m-tip`.
+    pub accel_noise_mps2_per_rthz: f64,
     /// Model-error force intensity relative to σ_u (q_f/σ_u, ≥ 0; SCIENCE §2 uses 1e-3).
     pub model_error_ratio: f64,
     /// Override of the preset's element count (beams only).
@@ -47,10 +56,11 @@ pub struct TipFilterConfig {
     pub modes: Option<usize>,
     /// Model updating: scale E so that the first natural frequency is this, Hz.
     pub calibrate_f1_hz: Option<f64>,
-    /// DM-AKF: σ of the force random walk per sample, N (> 0).
-    pub input_walk_n: f64,
-    /// DM-AKF: σ of the dummy zero-deflection measurement, m (> 0; 4–10× the expected peak).
-    pub dummy_sigma_m: f64,
+    /// DM-AKF: intensity of the force random walk, N/√s (> 0): per sample q_u = w²/f_s.
+    pub force_walk_n_per_rts: f64,
+    /// DM-AKF: noise density of the dummy zero-deflection measurement, m·√s (> 0): per sample
+    /// σ_d = s_d·√f_s (a continuous measurement averaged over one sample).
+    pub dummy_sigma_m_rts: f64,
     /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
     /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
     pub hp_cutoff_hz: Option<f64>,
@@ -66,6 +76,18 @@ pub struct TipFilterConfig {
     /// State guard, m (> 0): an estimate with a larger |deflection|, or any non-finite
     /// estimate, resets the filter (counted, flagged). Default 10 m: ten blade lengths.
     pub guard_deflection_m: f64,
+    /// Round-1 per-sample key, refused (see [`TipFilterConfig::validate`]).
+    #[serde(default, skip_serializing)]
+    pub sigma_u_n: Option<f64>,
+    /// Round-1 per-sample key, refused.
+    #[serde(default, skip_serializing)]
+    pub sigma_v_mps2: Option<f64>,
+    /// Round-1 per-sample key, refused.
+    #[serde(default, skip_serializing)]
+    pub input_walk_n: Option<f64>,
+    /// Round-1 per-sample key, refused.
+    #[serde(default, skip_serializing)]
+    pub dummy_sigma_m: Option<f64>,
 }
 
 impl Default for TipFilterConfig {
@@ -74,23 +96,165 @@ impl Default for TipFilterConfig {
             preset: Preset::Blade1mTip,
             filter: FilterKind::Sskf,
             rate_hz: 1000.0,
-            sigma_u_n: 1.0,
-            sigma_v_mps2: 0.6,
+            force_psd_n2_per_hz: 2e-3,
+            accel_noise_mps2_per_rthz: 0.6 / 500f64.sqrt(),
             model_error_ratio: 1e-3,
             n_elements: None,
             modes: None,
             calibrate_f1_hz: None,
-            input_walk_n: 3.0,
-            dummy_sigma_m: 0.1,
+            force_walk_n_per_rts: 300.0,
+            dummy_sigma_m_rts: 3.16e-2,
             hp_cutoff_hz: None,
             input_hold: crate::model::InputHold::Zoh,
             full_scale_mps2: 2000.0,
             guard_deflection_m: 10.0,
+            sigma_u_n: None,
+            sigma_v_mps2: None,
+            input_walk_n: None,
+            dummy_sigma_m: None,
         }
     }
 }
 
+/// The rate-free noise tuning of a filter (the spectral-density keys of `[tip]`), for running
+/// one configuration at several rates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Tuning {
+    /// `force_psd_n2_per_hz`.
+    pub force_psd_n2_per_hz: f64,
+    /// `model_error_ratio`.
+    pub model_error_ratio: f64,
+    /// `force_walk_n_per_rts`.
+    pub force_walk_n_per_rts: f64,
+    /// `dummy_sigma_m_rts`.
+    pub dummy_sigma_m_rts: f64,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        TipFilterConfig::default().tuning()
+    }
+}
+
+impl Tuning {
+    /// Writes this tuning into a configuration.
+    pub fn apply(&self, c: &mut TipFilterConfig) {
+        c.force_psd_n2_per_hz = self.force_psd_n2_per_hz;
+        c.model_error_ratio = self.model_error_ratio;
+        c.force_walk_n_per_rts = self.force_walk_n_per_rts;
+        c.dummy_sigma_m_rts = self.dummy_sigma_m_rts;
+    }
+}
+
+/// A per-sample value and the spectral density that gives it at `rate_hz`.
+pub mod rate_free {
+    /// σ_u (N per sample) of a one-sided white force PSD G_u (N²/Hz): σ_u² = G_u·f_s/2.
+    #[must_use]
+    pub fn sigma_u_n(psd_n2_per_hz: f64, rate_hz: f64) -> f64 {
+        (psd_n2_per_hz * rate_hz / 2.0).sqrt()
+    }
+    /// The force PSD whose per-sample σ at `rate_hz` is `sigma_u_n`.
+    #[must_use]
+    pub fn force_psd(sigma_u_n: f64, rate_hz: f64) -> f64 {
+        2.0 * sigma_u_n * sigma_u_n / rate_hz
+    }
+    /// σ_v (m/s² per sample) of a noise density n_a (m/s²/√Hz) over the Nyquist band.
+    #[must_use]
+    pub fn sigma_v_mps2(density: f64, rate_hz: f64) -> f64 {
+        density * (rate_hz / 2.0).sqrt()
+    }
+    /// The noise density whose per-sample σ at `rate_hz` is `sigma_v_mps2`.
+    #[must_use]
+    pub fn accel_density(sigma_v_mps2: f64, rate_hz: f64) -> f64 {
+        sigma_v_mps2 / (rate_hz / 2.0).sqrt()
+    }
+    /// Random-walk step σ (N per sample) of an intensity w (N/√s): √(w²/f_s).
+    #[must_use]
+    pub fn walk_n(intensity_n_per_rts: f64, rate_hz: f64) -> f64 {
+        intensity_n_per_rts / rate_hz.sqrt()
+    }
+    /// The walk intensity whose per-sample step at `rate_hz` is `walk_n`.
+    #[must_use]
+    pub fn walk_intensity(walk_n: f64, rate_hz: f64) -> f64 {
+        walk_n * rate_hz.sqrt()
+    }
+    /// Dummy-measurement σ (m per sample) of a noise density s_d (m·√s): s_d·√f_s.
+    #[must_use]
+    pub fn dummy_m(density_m_rts: f64, rate_hz: f64) -> f64 {
+        density_m_rts * rate_hz.sqrt()
+    }
+    /// The dummy density whose per-sample σ at `rate_hz` is `dummy_m`.
+    #[must_use]
+    pub fn dummy_density(dummy_m: f64, rate_hz: f64) -> f64 {
+        dummy_m / rate_hz.sqrt()
+    }
+}
+
 impl TipFilterConfig {
+    /// The rate-free noise tuning of this configuration.
+    #[must_use]
+    pub fn tuning(&self) -> Tuning {
+        Tuning {
+            force_psd_n2_per_hz: self.force_psd_n2_per_hz,
+            model_error_ratio: self.model_error_ratio,
+            force_walk_n_per_rts: self.force_walk_n_per_rts,
+            dummy_sigma_m_rts: self.dummy_sigma_m_rts,
+        }
+    }
+
+    /// Per-sample σ of the unknown force at `rate_hz`, N.
+    #[must_use]
+    pub fn sigma_u_per_sample(&self) -> f64 {
+        rate_free::sigma_u_n(self.force_psd_n2_per_hz, self.rate_hz)
+    }
+
+    /// Per-sample accelerometer σ at `rate_hz`, m/s².
+    #[must_use]
+    pub fn sigma_v_per_sample(&self) -> f64 {
+        rate_free::sigma_v_mps2(self.accel_noise_mps2_per_rthz, self.rate_hz)
+    }
+
+    /// Per-sample σ of the DM-AKF force random walk at `rate_hz`, N.
+    #[must_use]
+    pub fn walk_per_sample(&self) -> f64 {
+        rate_free::walk_n(self.force_walk_n_per_rts, self.rate_hz)
+    }
+
+    /// Per-sample σ of the DM-AKF dummy measurement at `rate_hz`, m.
+    #[must_use]
+    pub fn dummy_per_sample(&self) -> f64 {
+        rate_free::dummy_m(self.dummy_sigma_m_rts, self.rate_hz)
+    }
+
+    /// Sets the accelerometer density from a σ measured per sample at `rate_hz` (a truth
+    /// run's σ_v: its bandwidth is the Nyquist band).
+    pub fn set_sensor_sigma(&mut self, sigma_v_mps2: f64) {
+        self.accel_noise_mps2_per_rthz = rate_free::accel_density(sigma_v_mps2, self.rate_hz);
+    }
+
+    /// The refusal of a round-1 per-sample key: what to write instead, with the value it
+    /// would be at `rate_hz`.
+    #[must_use]
+    pub fn per_sample_key(&self) -> Option<(&'static str, String)> {
+        let r = self.rate_hz;
+        let (key, v, new, conv) = if let Some(v) = self.sigma_u_n {
+            ("sigma_u_n", v, "force_psd_n2_per_hz", rate_free::force_psd(v, r))
+        } else if let Some(v) = self.sigma_v_mps2 {
+            ("sigma_v_mps2", v, "accel_noise_mps2_per_rthz", rate_free::accel_density(v, r))
+        } else if let Some(v) = self.input_walk_n {
+            ("input_walk_n", v, "force_walk_n_per_rts", rate_free::walk_intensity(v, r))
+        } else if let Some(v) = self.dummy_sigma_m {
+            ("dummy_sigma_m", v, "dummy_sigma_m_rts", rate_free::dummy_density(v, r))
+        } else {
+            return None;
+        };
+        Some((key, format!(
+            "{v} is a per-sample value, which changes meaning with the sample rate; \
+             write {new} = {conv:.4e} instead (the same filter at rate_hz = {r} Hz; \
+             docs/accuracy.md, \"Rate-free tuning\")"
+        )))
+    }
+
     /// The input hold the filter model is built with: `input_hold`, except that GDM always
     /// uses ZOH (the FOH model has an invariant zero on the unit circle, |z| = 1, so its
     /// inversion would not be stable).
@@ -106,13 +270,35 @@ impl TipFilterConfig {
     /// Cheap range checks (no model is built), naming the offending key.
     ///
     /// # Errors
-    /// [`KalmanError::BadConfig`] with the field name and value.
+    /// [`KalmanError::PerSampleKey`] for a round-1 per-sample key ([`Self::per_sample_key`]
+    /// has the message), [`KalmanError::BadConfig`] with the field name and value.
     pub fn validate(&self) -> Result<(), KalmanError> {
+        if self.per_sample_key().is_some() {
+            return Err(KalmanError::PerSampleKey);
+        }
         let (lo, hi) = crate::model::discrete::RATE_RANGE_HZ;
         let checks = [
             ("rate_hz", self.rate_hz, (lo..=hi).contains(&self.rate_hz)),
-            ("sigma_u_n", self.sigma_u_n, self.sigma_u_n > 0.0),
-            ("sigma_v_mps2", self.sigma_v_mps2, self.sigma_v_mps2 > 0.0),
+            (
+                "force_psd_n2_per_hz",
+                self.force_psd_n2_per_hz,
+                self.force_psd_n2_per_hz > 0.0,
+            ),
+            (
+                "accel_noise_mps2_per_rthz",
+                self.accel_noise_mps2_per_rthz,
+                self.accel_noise_mps2_per_rthz > 0.0,
+            ),
+            (
+                "force_walk_n_per_rts",
+                self.force_walk_n_per_rts,
+                self.force_walk_n_per_rts > 0.0,
+            ),
+            (
+                "dummy_sigma_m_rts",
+                self.dummy_sigma_m_rts,
+                self.dummy_sigma_m_rts > 0.0,
+            ),
             (
                 "model_error_ratio",
                 self.model_error_ratio,

@@ -60,9 +60,13 @@ impl FilterModel {
     /// # Errors
     /// [`KalmanError::BadConfig`] for non-positive noise levels; model errors.
     pub fn new(config: &TipFilterConfig) -> Result<Self, KalmanError> {
+        if config.per_sample_key().is_some() {
+            return Err(KalmanError::PerSampleKey);
+        }
+        let (sigma_u_n, sigma_v_mps2) = (config.sigma_u_per_sample(), config.sigma_v_per_sample());
         for (field, value) in [
-            ("sigma_u_n", config.sigma_u_n),
-            ("sigma_v_mps2", config.sigma_v_mps2),
+            ("force_psd_n2_per_hz", sigma_u_n),
+            ("accel_noise_mps2_per_rthz", sigma_v_mps2),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(KalmanError::BadConfig { field, value });
@@ -87,8 +91,8 @@ impl FilterModel {
         let dm = discretise(&cm, config.rate_hz, config.effective_hold())?;
         let mut fm = Self::from_discrete(
             dm,
-            config.sigma_u_n,
-            config.sigma_v_mps2,
+            sigma_u_n,
+            sigma_v_mps2,
             config.model_error_ratio,
             vel_scale,
             freq_hz,

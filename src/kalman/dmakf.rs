@@ -51,8 +51,8 @@ impl DmAkf {
         dummy_sigma_m: f64,
     ) -> Result<Self, KalmanError> {
         for (field, value) in [
-            ("input_walk_n", input_walk_n),
-            ("dummy_sigma_m", dummy_sigma_m),
+            ("force_walk_n_per_rts", input_walk_n),
+            ("dummy_sigma_m_rts", dummy_sigma_m),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(KalmanError::BadConfig { field, value });

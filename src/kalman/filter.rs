@@ -17,6 +17,14 @@ pub enum KalmanError {
     /// The model could not be built or discretised.
     #[error("filter model")]
     Model(#[from] ModelError),
+    /// A round-1 per-sample noise key (`sigma_u_n`, `sigma_v_mps2`, `input_walk_n`,
+    /// `dummy_sigma_m`): settings are spectral densities now.
+    #[error(
+        "tip filter config: per-sample noise keys (sigma_u_n, sigma_v_mps2, input_walk_n, \
+         dummy_sigma_m) are refused: use force_psd_n2_per_hz, accel_noise_mps2_per_rthz, \
+         force_walk_n_per_rts, dummy_sigma_m_rts"
+    )]
+    PerSampleKey,
     /// A configuration value is out of range (`field` names it).
     #[error("tip filter config: {field} = {value} is out of range")]
     BadConfig {

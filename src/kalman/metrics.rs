@@ -84,6 +84,21 @@ pub fn event_peak_errors(truth: &[f64], estimate: &[f64], windows: &[(usize, usi
         .collect()
 }
 
+/// The impulse windows of a force record: each from the sample where a pulse starts to the
+/// next pulse's start (the last to the end), kept only when inside `[lo, hi)`.
+#[must_use]
+pub fn event_windows(force_n: &[f64], lo: usize, hi: usize) -> Vec<(usize, usize)> {
+    let starts: Vec<usize> = (0..force_n.len())
+        .filter(|&i| force_n[i] != 0.0 && (i == 0 || force_n[i - 1] == 0.0))
+        .collect();
+    starts
+        .iter()
+        .enumerate()
+        .map(|(k, &a)| (a, starts.get(k + 1).copied().unwrap_or(force_n.len())))
+        .filter(|&(a, b)| a >= lo && b <= hi)
+        .collect()
+}
+
 /// Per-event peak errors summarised: the median (signed), the 90th percentile of |error| and
 /// the worst event (signed, largest |error|), %.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

@@ -42,6 +42,7 @@ pub mod dmakf;
 pub mod filter;
 pub mod gdm;
 pub mod guard;
+pub mod live_score;
 pub mod metrics;
 pub mod report;
 pub mod sskf;

@@ -150,15 +150,24 @@ fn config_parses_from_toml_and_rejects_unknown_keys() {
         (c.preset, c.filter, c.rate_hz),
         (Preset::Blade1m, FilterKind::Gdm, 2000.0)
     );
-    assert_eq!(c.sigma_u_n, TipFilterConfig::default().sigma_u_n);
+    assert_eq!(
+        c.force_psd_n2_per_hz,
+        TipFilterConfig::default().force_psd_n2_per_hz
+    );
     assert!(toml::from_str::<TipFilterConfig>("rate_hz = 1.0\nsigmau = 2.0\n").is_err());
     assert!(matches!(
         build(&TipFilterConfig {
-            sigma_v_mps2: 0.0,
+            accel_noise_mps2_per_rthz: 0.0,
             ..Default::default()
         }),
         Err(KalmanError::BadConfig { .. })
     ));
+    // Round-1 per-sample keys are refused, with the converted density in the message.
+    let old: TipFilterConfig = toml::from_str("rate_hz = 10000.0\ninput_walk_n = 1.0\n").unwrap();
+    assert_eq!(build(&old).err(), Some(KalmanError::PerSampleKey));
+    let (key, why) = old.per_sample_key().unwrap();
+    assert_eq!(key, "input_walk_n");
+    assert!(why.contains("force_walk_n_per_rts = 1.0000e2"), "{why}");
 }
 
 /// SCIENCE §1, 2-DOF check 2: acceleration on the forced mass (D = 1/m), force unknown.
@@ -172,8 +181,8 @@ fn two_dof_innovations_are_white_only_with_the_cross_covariance() {
     let config = TipFilterConfig {
         preset: Preset::Smd2dof,
         rate_hz: 100.0,
-        sigma_u_n: 1.0,
-        sigma_v_mps2: 0.05,
+        force_psd_n2_per_hz: 2.0 / 100.0,
+        accel_noise_mps2_per_rthz: 0.05 / 50f64.sqrt(),
         ..Default::default()
     };
     let model = FilterModel::new(&config).unwrap();
@@ -385,8 +394,8 @@ fn nis_is_one_when_the_truth_is_the_filter_model() {
     let config = TipFilterConfig {
         preset: Preset::Smd2dof,
         rate_hz: 100.0,
-        sigma_u_n: 1.0,
-        sigma_v_mps2: 0.05,
+        force_psd_n2_per_hz: 2.0 / 100.0,
+        accel_noise_mps2_per_rthz: 0.05 / 50f64.sqrt(),
         model_error_ratio: 0.0,
         ..Default::default()
     };

@@ -11,6 +11,7 @@
 //! the prefix left (run directories, dead nodes, shared memory), and writes the configuration
 //! the children read into a fresh private directory. After the stop it removes all of that.
 
+pub mod accuracy;
 pub mod child;
 pub mod cpu;
 pub mod fresh;

@@ -126,7 +126,8 @@ pub struct TipAccuracy {
 }
 
 impl TipAccuracy {
-    fn add(&mut self, est: f64, truth: f64) {
+    /// Adds one estimate matched with its truth, m.
+    pub fn add(&mut self, est: f64, truth: f64) {
         self.matched += 1;
         self.sum_e2 += (est - truth).powi(2);
         self.sum_t2 += truth * truth;
@@ -168,8 +169,11 @@ pub struct Monitor {
     pub tip_latency: LatencyHistogram,
     /// Sweep acquisition → status latency.
     pub bolt_latency: LatencyHistogram,
-    /// Tip accuracy since start.
+    /// Tip accuracy since start (raw).
     pub tip_accuracy: TipAccuracy,
+    /// Band scores against the truth (causal while running, zero-phase at the end); `None`
+    /// when the set's filter model could not be built, or for a hand-filled monitor.
+    pub live_score: Option<super::accuracy::LiveTipScore>,
     /// Estimates received.
     pub tip_estimates: u64,
     /// Last estimate received.
@@ -224,6 +228,7 @@ impl Monitor {
                 false,
             )?),
             fresh,
+            live_score: super::accuracy::LiveTipScore::from_config(cfg),
             ..Self::empty()
         })
     }
@@ -247,6 +252,7 @@ impl Monitor {
             tip_latency: LatencyHistogram::new(),
             bolt_latency: LatencyHistogram::new(),
             tip_accuracy: TipAccuracy::default(),
+            live_score: None,
             tip_estimates: 0,
             last_tip: None,
             tip_seen_ns: None,
@@ -310,6 +316,9 @@ impl Monitor {
             };
             if truth.is_finite() && e.deflection_m.is_finite() {
                 self.tip_accuracy.add(e.deflection_m, truth);
+                if let Some(live) = &mut self.live_score {
+                    live.add(e.deflection_m, truth, t.force_n);
+                }
             }
             self.tip_trace
                 .push(e.t_acq_ns, e.deflection_m, truth, e.sigma_m);

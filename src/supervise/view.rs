@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::child::{State, Supervised, describe_exit};
 use super::fresh::{Shown, fmt_reading_age};
-use super::monitor::{BoltView, Monitor, TipAccuracy};
+use super::monitor::{BoltView, Monitor};
 use crate::contract::STATS_FLAG_STALE;
 use crate::latency::Percentiles;
 use crate::latency::hist::fmt_ns;
@@ -95,8 +95,9 @@ pub struct Summary {
     pub tip_age_s: Option<f64>,
     /// The tip's staleness window, s.
     pub tip_stale_after_s: f64,
-    /// Live accuracy against the simulator's truth (raw deflection).
-    pub tip_accuracy: TipAccuracy,
+    /// Live accuracy against the simulator's truth: filter, truth, band, and raw, causal
+    /// band and zero-phase band scores, each saying which it is.
+    pub tip_accuracy: super::accuracy::TipAccuracyReport,
     /// Sweep acquisition → bolt status latency.
     pub bolt_latency: Percentiles,
     /// The bolts.
@@ -186,7 +187,10 @@ pub fn summary(
         tip_state: tip_name(mon.tip_shown(at_ns)),
         tip_age_s: age_s(mon.tip_seen_ns, at_ns),
         tip_stale_after_s: mon.fresh.tip_stale_ns as f64 * 1e-9,
-        tip_accuracy: mon.tip_accuracy,
+        tip_accuracy: mon.live_score.as_ref().map_or_else(
+            || super::accuracy::TipAccuracyReport::raw_only(&mon.tip_accuracy),
+            |l| l.report(&mon.tip_accuracy),
+        ),
         bolt_latency: mon.bolt_latency.percentiles(),
         bolts,
         log_dir: None,
@@ -289,6 +293,30 @@ pub fn status_text(
     o
 }
 
+/// The band scores of the summary's text: causal and zero-phase, with the filter and band.
+fn band_text(a: &super::accuracy::TipAccuracyReport) -> String {
+    let mut t = String::new();
+    if let Some(c) = &a.causal_band {
+        t += &format!(
+            "; {} band (causal) NRMSE {:.2} % peak {:+.2} %",
+            a.filter, c.nrmse_pct, c.peak_error_pct
+        );
+    }
+    if let Some(z) = &a.zero_phase_band {
+        t += &format!(
+            "; band (zero-phase, record) NRMSE {:.2} % peak {:+.2} %",
+            z.nrmse_pct, z.peak_error_pct
+        );
+        if let Some(e) = z.events {
+            t += &format!(
+                ", {} events median {:+.2} % p90 {:.2} %",
+                e.n, e.median_pct, e.p90_abs_pct
+            );
+        }
+    }
+    t
+}
+
 /// The tip for the live views: its deflection and age, or `no data` / `STALE` with the age.
 fn tip_text(mon: &Monitor, now_ns: u64) -> String {
     let age = fmt_reading_age(mon.tip_seen_ns, now_ns);
@@ -364,7 +392,7 @@ pub fn summary_text(s: &Summary) -> String {
     let l = s.tip_latency;
     let _ = writeln!(
         o,
-        "  tip: {} (age {}), {} estimates; acquisition→estimate p50 {} p99 {} p99.9 {} max {}; vs truth NRMSE {:.2} % peak {:+.2} % (raw, {} matched)",
+        "  tip: {} (age {}), {} estimates; acquisition→estimate p50 {} p99 {} p99.9 {} max {}; vs truth NRMSE {:.2} % peak {:+.2} % (raw, {} matched){}",
         s.tip_state,
         s.tip_age_s.map_or("-".into(), |a| format!("{a:.1} s")),
         s.tip_estimates,
@@ -372,9 +400,10 @@ pub fn summary_text(s: &Summary) -> String {
         fmt_ns(l.p99_ns),
         fmt_ns(l.p999_ns),
         fmt_ns(l.max_ns),
-        s.tip_accuracy.nrmse_pct,
-        s.tip_accuracy.peak_error_pct,
-        s.tip_accuracy.matched
+        s.tip_accuracy.raw.nrmse_pct,
+        s.tip_accuracy.raw.peak_error_pct,
+        s.tip_accuracy.matched,
+        band_text(&s.tip_accuracy)
     );
     let b = s.bolt_latency;
     let _ = writeln!(

@@ -12,8 +12,10 @@ use crate::model::analytic::ConvergenceTable;
 use crate::plot::tip as plots;
 use crate::sim::tip::Hold;
 use crate::sim::tip::matrix::{
-    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps, run_seeds,
+    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps, noise_pct_at,
+    oversample_at, run_seeds,
 };
+use crate::sim::tip::rates::{RateRow, rate_rows};
 use crate::sim::tip::sensitivity::{FilterSensitivity, sensitivity};
 use crate::sim::tip::targets::{Metric, SeedStat, check_targets};
 
@@ -43,6 +45,36 @@ pub struct EvalTipArgs {
     /// samples; GDM always runs zoh).
     #[arg(long, default_value = "zoh")]
     pub input_hold: InputHold,
+    /// Sample rates, Hz, comma-separated (`1000,10000,50000`): the matrix at each with the
+    /// same rate-free `[tip]` tuning, the accelerometer's noise density kept (5 % at 1 kHz is
+    /// 5·√(rate/1 kHz) % per sample), then how far each cell moves from the first rate.
+    #[arg(long, default_value = "1000", value_parser = parse_rates)]
+    pub rates: Rates,
+    /// The configuration whose `[tip]` noise tuning the filters use (default: the embedded
+    /// hubwatch.toml, the live set's).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// A list of sample rates (`--rates`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rates(pub Vec<f64>);
+
+/// Parses `--rates`: `R` or `R,S,…`, each 1–50 000 Hz (1–8 rates).
+///
+/// # Errors
+/// A message naming the value and the accepted form.
+pub fn parse_rates(s: &str) -> Result<Rates, String> {
+    let (lo, hi) = crate::model::discrete::RATE_RANGE_HZ;
+    let bad = || format!("rates {s:?}: expected R or R,S,… with each {lo}–{hi} Hz (1–8 rates)");
+    let rates: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|_| bad()))
+        .collect::<Result<_, _>>()?;
+    if rates.is_empty() || rates.len() > 8 || rates.iter().any(|r| !(lo..=hi).contains(r)) {
+        return Err(bad());
+    }
+    Ok(Rates(rates))
 }
 
 /// A list of seeds (`--seeds`).
@@ -78,21 +110,36 @@ impl EvalTipArgs {
     /// # Errors
     /// Simulation, filter or plotting failures.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
-        let spec = MatrixSpec {
-            quick: self.quick,
-            seed: self.seeds.0[0],
-            truth_hold: self.truth_hold,
-            truth_oversample: self.truth_oversample,
-            keep_traces: self.plot.is_some(),
-            input_hold: self.input_hold,
-        };
+        let cfg = crate::config::Config::load(self.config.as_deref())?;
         let origin = Instant::now();
         let clock = || origin.elapsed().as_nanos() as u64;
-        let reports = run_seeds(&spec, &self.seeds.0, &clock)?;
-        print_matrix(out, &reports, &self.seeds.0)?;
-        print_targets(out, &reports)?;
-        if let Some(dir) = &self.plot {
-            write_figures(out, dir, &reports[0])?;
+        let mut by_rate = Vec::new();
+        for (k, &rate_hz) in self.rates.0.iter().enumerate() {
+            let spec = MatrixSpec {
+                quick: self.quick,
+                seed: self.seeds.0[0],
+                truth_hold: self.truth_hold,
+                truth_oversample: self.truth_oversample,
+                keep_traces: self.plot.is_some() && k == 0,
+                input_hold: self.input_hold,
+                rate_hz,
+                tuning: cfg.tip.tuning(),
+            };
+            let reports = run_seeds(&spec, &self.seeds.0, &clock)?;
+            if k > 0 {
+                writeln!(out)?;
+            }
+            print_matrix(out, &reports, &self.seeds.0)?;
+            print_targets(out, &reports)?;
+            if k == 0
+                && let Some(dir) = &self.plot
+            {
+                write_figures(out, dir, &reports[0])?;
+            }
+            by_rate.push(reports);
+        }
+        if by_rate.len() > 1 {
+            print_rates(out, &self.rates.0, &rate_rows(&by_rate))?;
         }
         if self.sensitivity {
             let study = sensitivity(self.seeds.0[0])?;
@@ -135,11 +182,23 @@ fn print_matrix(
     let spec = &reports[0].spec;
     writeln!(
         out,
-        "tip-deflection evaluation: 1 kHz, 40 s, {}; filter input hold {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
+        "tip-deflection evaluation: {} Hz, 40 s, {}; filter input hold {}; mismatched truth = 20 elements, E +1 %, {:?}×{} force;",
+        spec.rate_hz,
         seeds_label(seeds),
         spec.input_hold,
         spec.truth_hold,
-        spec.truth_oversample
+        oversample_at(spec.truth_oversample, spec.rate_hz)
+    )?;
+    let t = spec.tuning;
+    writeln!(
+        out,
+        "tuning (rate-free): force PSD {:e} N²/Hz, force walk {:e} N/√s, dummy {:e} m·√s, model error {:e}; \
+         noise % is at 1 kHz, the density kept ({:.2}× per sample here)",
+        t.force_psd_n2_per_hz,
+        t.force_walk_n_per_rts,
+        t.dummy_sigma_m_rts,
+        t.model_error_ratio,
+        noise_pct_at(1.0, spec.rate_hz)
     )?;
     writeln!(
         out,
@@ -149,11 +208,11 @@ fn print_matrix(
     )?;
     writeln!(
         out,
-        "| preset | excitation | filter | truth | noise % | band peak % | band NRMSE % | event median % | event p90 % | event worst % | raw peak % | raw NRMSE % | 2σ cov % | ns/step |"
+        "| preset | excitation | filter | truth | noise % | band peak % | band NRMSE % | event median % | event p90 % | event worst % | raw peak % | raw NRMSE % | 2σ cov % | NIS | ns/step |"
     )?;
     writeln!(
         out,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     )?;
     for (i, r) in reports[0].rows.iter().enumerate() {
         let same: Vec<&MatrixRow> = reports.iter().filter_map(|rep| rep.rows.get(i)).collect();
@@ -240,6 +299,40 @@ fn print_targets(out: &mut dyn Write, reports: &[MatrixReport]) -> anyhow::Resul
         "  fastest step cost in this run (20 states, includes the Box<dyn> call and the guard): {}",
         cost.join(", ")
     )?;
+    Ok(())
+}
+
+fn print_rates(out: &mut dyn Write, rates: &[f64], rows: &[RateRow]) -> anyhow::Result<()> {
+    let heads: Vec<String> = rates.iter().map(|r| format!("{} Hz", r)).collect();
+    writeln!(
+        out,
+        "\nrate-free tuning: the same [tip] configuration at {}; mean over the seeds, and the largest \
+         shift from {} Hz (target: within 1 point)\n",
+        heads.join(", "),
+        rates[0]
+    )?;
+    writeln!(
+        out,
+        "| preset | excitation | filter | truth | noise % (1 kHz) | metric | {} | max shift | ≤ 1 point |",
+        heads.join(" | ")
+    )?;
+    writeln!(out, "|---|---|---|---|---|---|{}---|---|", "---|".repeat(rates.len()))?;
+    for r in rows {
+        let means: Vec<String> = r.means.iter().map(|m| format!("{m:+.2}")).collect();
+        writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} |",
+            r.preset,
+            r.excitation,
+            r.variant.name(),
+            if r.matched { "matched" } else { "mismatched" },
+            r.noise_pct,
+            r.metric.label(),
+            means.join(" | "),
+            r.max_shift,
+            if r.within(1.0) { "yes" } else { "NO" }
+        )?;
+    }
     Ok(())
 }
 

@@ -30,12 +30,13 @@ pub struct ModelArgs {
     /// Keep only the first k modes.
     #[arg(long)]
     pub modes: Option<usize>,
-    /// Accelerometer noise σ for the gain, m/s².
+    /// Accelerometer noise σ per sample at --rate-hz for the gain, m/s² (converted to a
+    /// density over the Nyquist band).
     #[arg(long, default_value_t = 0.6)]
     pub sigma_v_mps2: f64,
-    /// Assumed RMS of the unknown force, N.
-    #[arg(long, default_value_t = 1.0)]
-    pub sigma_u_n: f64,
+    /// The unknown force's one-sided white PSD, N²/Hz (2e-3: σ_u = 1 N at 1 kHz).
+    #[arg(long, default_value_t = 2e-3)]
+    pub force_psd_n2_per_hz: f64,
     /// Print matrices and gains as JSON.
     #[arg(long)]
     pub json: bool,
@@ -74,15 +75,15 @@ impl ModelArgs {
         if self.convergence {
             return print_convergence(out, &ConvergenceTable::blade()?);
         }
-        let config = TipFilterConfig {
+        let mut config = TipFilterConfig {
             preset: self.preset,
             rate_hz: self.rate_hz,
             n_elements: self.elements,
             modes: self.modes,
-            sigma_u_n: self.sigma_u_n,
-            sigma_v_mps2: self.sigma_v_mps2,
+            force_psd_n2_per_hz: self.force_psd_n2_per_hz,
             ..TipFilterConfig::default()
         };
+        config.set_sensor_sigma(self.sigma_v_mps2);
         let report = ModelReport::new(&config).context("building the model and its filter")?;
         if self.json {
             serde_json::to_writer_pretty(&mut *out, &report)?;
@@ -171,8 +172,11 @@ fn print_report(out: &mut dyn Write, report: &ModelReport, args: &ModelArgs) -> 
     if let Some(s) = report.sskf_sigma_m {
         writeln!(
             out,
-            "SSKF deflection σ = {:.3e} m (σ_u = {} N, σ_v = {} m/s²)",
-            s, args.sigma_u_n, args.sigma_v_mps2
+            "SSKF deflection σ = {:.3e} m (force PSD {} N²/Hz: σ_u = {:.4} N per sample; σ_v = {} m/s²)",
+            s,
+            args.force_psd_n2_per_hz,
+            crate::kalman::config::rate_free::sigma_u_n(args.force_psd_n2_per_hz, args.rate_hz),
+            args.sigma_v_mps2
         )?;
     }
     let gain: Vec<String> = report

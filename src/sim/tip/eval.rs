@@ -6,10 +6,12 @@
 use serde::Serialize;
 
 use super::{ExcitationKind, Hold, SimError, TipSimConfig, TruthRecord, simulate};
+pub use crate::kalman::metrics::event_windows;
 use crate::kalman::metrics::{
     EventStats, Scores, band_trim, coverage_2sigma_pct, dynamic_band, event_peak_errors, nrmse_pct,
     peak_error_pct,
 };
+use crate::kalman::config::Tuning;
 use crate::kalman::{FilterKind, FilterModel, KalmanError, TipFilterConfig, build_from_model};
 use crate::model::{InputHold, Mismatch, Preset};
 
@@ -59,6 +61,9 @@ pub struct Case {
     pub band_hz: (f64, f64),
     /// The filter model's input hold.
     pub input_hold: InputHold,
+    /// The filter's rate-free tuning (spectral densities; preset, filter, rate, hold and the
+    /// sensor density are set from the case and its truth run).
+    pub tuning: Tuning,
 }
 
 impl Case {
@@ -85,6 +90,7 @@ impl Case {
             hp_cutoff_hz: None,
             band_hz: (0.5, 50.0),
             input_hold: InputHold::default(),
+            tuning: Tuning::default(),
         }
     }
 
@@ -119,15 +125,17 @@ impl Case {
     /// The filter configuration, given the sensor σ the truth run used.
     #[must_use]
     pub fn filter_config(&self, sigma_v_mps2: f64) -> TipFilterConfig {
-        TipFilterConfig {
+        let mut c = TipFilterConfig {
             preset: self.preset,
             filter: self.filter,
             rate_hz: self.rate_hz,
-            sigma_v_mps2: sigma_v_mps2.max(1e-9),
             hp_cutoff_hz: self.hp_cutoff_hz,
             input_hold: self.input_hold,
             ..TipFilterConfig::default()
-        }
+        };
+        self.tuning.apply(&mut c);
+        c.set_sensor_sigma(sigma_v_mps2.max(1e-9));
+        c
     }
 }
 
@@ -212,21 +220,6 @@ pub fn prepare(case: &Case) -> Result<Prepared, EvalError> {
         filter_config,
         model,
     })
-}
-
-/// The impulse windows of a force record: each from the sample where a pulse starts to the
-/// next pulse's start (the last to the end), kept only when inside `[lo, hi)`.
-#[must_use]
-pub fn event_windows(force_n: &[f64], lo: usize, hi: usize) -> Vec<(usize, usize)> {
-    let starts: Vec<usize> = (0..force_n.len())
-        .filter(|&i| force_n[i] != 0.0 && (i == 0 || force_n[i - 1] == 0.0))
-        .collect();
-    starts
-        .iter()
-        .enumerate()
-        .map(|(k, &a)| (a, starts.get(k + 1).copied().unwrap_or(force_n.len())))
-        .filter(|&(a, b)| a >= lo && b <= hi)
-        .collect()
 }
 
 /// Scores an estimate (deflection and σ per sample) of a prepared case: the band scores over

@@ -26,6 +26,8 @@ fn reports() -> &'static [MatrixReport] {
             truth_oversample: 10,
             keep_traces: false,
             input_hold: crate::model::InputHold::Zoh,
+            rate_hz: 1000.0,
+            tuning: crate::kalman::config::Tuning::default(),
         };
         let seeds: Vec<u64> = (1..=8).collect();
         run_seeds(&spec, &seeds, &|| 0).unwrap()

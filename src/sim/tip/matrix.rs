@@ -10,6 +10,7 @@ use super::ExcitationKind;
 use super::Hold;
 use super::eval::{Case, CaseResult, EvalError, Variant, prepare, run_prepared};
 use crate::kalman::metrics::{EventStats, Scores};
+use crate::kalman::config::Tuning;
 use crate::kalman::{FilterKind, KalmanError, TipFilterConfig, build};
 use crate::model::{InputHold, Preset};
 
@@ -29,6 +30,24 @@ pub struct MatrixSpec {
     /// The filter models' input hold (GDM always runs ZOH: FOH puts an invariant zero on the
     /// unit circle, so its inversion would not be stable).
     pub input_hold: InputHold,
+    /// Sample rate of the truth and the filters, Hz (1 kHz is SCIENCE §10's).
+    pub rate_hz: f64,
+    /// The filters' rate-free tuning (`[tip]`'s spectral densities).
+    pub tuning: Tuning,
+}
+
+/// The sensor noise of a run at `rate_hz` for a noise level stated at 1 kHz: the accelerometer
+/// keeps its noise density, so the per-sample σ grows as √(rate/1 kHz).
+#[must_use]
+pub fn noise_pct_at(noise_pct_1k: f64, rate_hz: f64) -> f64 {
+    noise_pct_1k * (rate_hz / 1000.0).sqrt()
+}
+
+/// Truth sub-steps per sample at `rate_hz` for a count stated at 1 kHz: the sub-step length
+/// is kept (at least one sub-step).
+#[must_use]
+pub fn oversample_at(oversample_1k: usize, rate_hz: f64) -> usize {
+    ((oversample_1k as f64 * 1000.0 / rate_hz).ceil() as usize).max(1)
 }
 
 /// One cell of the matrix.
@@ -157,11 +176,13 @@ pub fn run_matrix(
                 for matched in [true, false] {
                     let mut case = Case::science(excitation, FilterKind::Sskf, matched);
                     case.preset = preset;
-                    case.noise_pct = noise_pct;
+                    case.noise_pct = noise_pct_at(noise_pct, spec.rate_hz);
+                    case.rate_hz = spec.rate_hz;
                     case.seed = spec.seed;
                     case.hold = spec.truth_hold;
-                    case.oversample = spec.truth_oversample;
+                    case.oversample = oversample_at(spec.truth_oversample, spec.rate_hz);
                     case.input_hold = spec.input_hold;
+                    case.tuning = spec.tuning;
                     let p = prepare(&case)?;
                     // GDM inverts the model, and the FOH model has an invariant zero on the
                     // unit circle: GDM always runs on the ZOH model.

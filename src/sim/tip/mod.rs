@@ -34,6 +34,7 @@ pub mod config;
 pub mod eval;
 mod force;
 pub mod matrix;
+pub mod rates;
 pub mod sensitivity;
 pub mod targets;
 
