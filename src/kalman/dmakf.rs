@@ -156,16 +156,45 @@ fn solve_dare(
     let solve =
         |t: &DMatrix<f64>, t_inv: &DMatrix<f64>| -> Result<(DMatrix<f64>, f64), KalmanError> {
             let (a_s, h_s, q_s) = (t * a_a * t_inv, h * t_inv, t * q_a * t.transpose());
-            let (p_s, _) = doubling_g(&a_s, h_s.transpose() * &r_inv * &h_s, &q_s)?;
-            let res = residual(&a_s, &h_s, &q_s, r, &p_s)?;
+            let (mut p_s, _) = doubling_g(&a_s, h_s.transpose() * &r_inv * &h_s, &q_s)?;
+            let mut res = residual(&a_s, &h_s, &q_s, r, &p_s)?;
+            // A few Riccati steps from the doubling solution remove its round-off when the
+            // residual sits near the bound; kept only while they improve it.
+            for _ in 0..20 {
+                if res <= DARE_RESIDUAL_MAX * 0.01 {
+                    break;
+                }
+                let s = &h_s * &p_s * h_s.transpose() + r;
+                let s_inv = s.try_inverse().ok_or(KalmanError::DareDiverged)?;
+                let next = &a_s * (&p_s - &p_s * h_s.transpose() * s_inv * &h_s * &p_s) * a_s.transpose()
+                    + &q_s;
+                let next = (&next + next.transpose()) * 0.5;
+                let r_next = residual(&a_s, &h_s, &q_s, r, &next)?;
+                if !(r_next < res) {
+                    break;
+                }
+                (p_s, res) = (next, r_next);
+            }
             Ok((t_inv * p_s * t_inv.transpose(), res))
         };
-    let (p1, _) = solve(&t, &t_inv)?;
-    let p1_s = &t * &p1 * t.transpose();
-    let scale = DVector::from_fn(na, |i, _| 1.0 / p1_s[(i, i)].max(f64::MIN_POSITIVE).sqrt());
-    let t2 = DMatrix::from_diagonal(&scale) * &t;
-    let t2_inv = &t_inv * DMatrix::from_diagonal(&scale.map(|v| 1.0 / v));
-    let (p, residual) = solve(&t2, &t2_inv)?;
+    let (mut p, _) = solve(&t, &t_inv)?;
+    let mut residual = f64::INFINITY;
+    // Rebalance from the latest solution and solve again, up to three times, keeping the best
+    // (a weak dummy measurement leaves the force state's variance decades from the rest, and one
+    // rebalancing can stop just above the residual bound).
+    for _ in 0..3 {
+        let p_s = &t * &p * t.transpose();
+        let scale = DVector::from_fn(na, |i, _| 1.0 / p_s[(i, i)].max(f64::MIN_POSITIVE).sqrt());
+        let t2 = DMatrix::from_diagonal(&scale) * &t;
+        let t2_inv = &t_inv * DMatrix::from_diagonal(&scale.map(|v| 1.0 / v));
+        let (p_next, r) = solve(&t2, &t2_inv)?;
+        if r < residual {
+            (p, residual) = (p_next, r);
+        }
+        if residual <= DARE_RESIDUAL_MAX * 0.01 {
+            break;
+        }
+    }
     if residual.is_nan() || residual > DARE_RESIDUAL_MAX {
         return Err(KalmanError::DareResidual { residual });
     }

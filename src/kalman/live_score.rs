@@ -182,7 +182,8 @@ mod tests {
     use super::*;
 
     /// A known signal: truth = 1 mm sine at 6 Hz plus a slow 0.05 Hz drift of 5 mm; the
-    /// estimate = 1.02 × the sine plus a different drift (−3 mm, another phase). Any linear
+    /// estimate = 1.02 × the sine plus a different drift (−3 mm; both start at zero, so the
+    /// causal filter's start transient is a ramp's, gone within the warm-up). Any linear
     /// high-pass that removes the drift leaves a band error of exactly 0.02 × the band truth:
     /// peak +2 % and NRMSE 2 %. The causal scorer and the zero-phase one must both say so.
     #[test]
@@ -195,7 +196,7 @@ mod tests {
             let t = i as f64 / rate;
             let sine = 1e-3 * (2.0 * std::f64::consts::PI * 6.0 * t).sin();
             let truth = sine + 5e-3 * (2.0 * std::f64::consts::PI * 0.05 * t).sin();
-            let est = 1.02 * sine - 3e-3 * (2.0 * std::f64::consts::PI * 0.05 * t + 1.0).cos();
+            let est = 1.02 * sine - 3e-3 * (2.0 * std::f64::consts::PI * 0.05 * t).sin();
             causal.add(est, truth);
             record.push(est, truth, 0.0);
         }

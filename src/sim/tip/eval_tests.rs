@@ -184,3 +184,83 @@ fn band_scores_leave_out_three_time_constants_at_each_end() {
     // 40 s of pulses 1–2 s apart, less 2 × 1.5 s: 18–37 events wholly inside.
     assert!((18..=37).contains(&events.n), "{events:?}");
 }
+
+/// The live default (`hubwatch.toml` `[tip]`: filter, input hold, rate-free tuning) at the live
+/// rate (`[stream] accel_rate_hz`, 10 kHz), the accelerometer's density of 5 % at 1 kHz kept:
+/// (target label, seeds of 8 that met it, the mean's distance to the bound in points), as
+/// `hubwatch eval tip --quick --seeds 1-8 --rates 1000,10000,50000` prints it for dm-akf at
+/// 10 kHz (docs/accuracy.md explains the misses).
+const LIVE_ACHIEVED: &[(&str, usize, f64)] = &[
+    ("chirp peak, matched", 8, 0.0),
+    ("chirp peak, mismatched", 8, 0.0),
+    ("impulse event median peak, matched", 8, 0.0),
+    ("impulse event median peak, mismatched", 8, 0.0),
+    ("chirp NRMSE, matched", 0, 1.10),
+    ("chirp NRMSE, mismatched", 8, 0.0),
+    ("impulse NRMSE, matched", 0, 1.60),
+    ("impulse NRMSE, mismatched", 8, 0.0),
+    ("chirp 2σ coverage, mismatched", 0, 3.00),
+    ("impulse 2σ coverage, mismatched", 0, 3.00),
+];
+
+#[test]
+fn the_live_default_at_the_live_rate_holds_its_targets_over_seeds_one_to_eight() {
+    use crate::sim::tip::matrix::{MatrixRow, noise_pct_at, oversample_at};
+    use crate::sim::tip::targets::{SeedStat, TARGETS};
+    let cfg = crate::config::Config::load(None).unwrap();
+    let rate = cfg.stream.accel_rate_hz;
+    let variant = match cfg.tip.filter {
+        FilterKind::Sskf => Variant::Sskf,
+        FilterKind::Tvkf => Variant::Tvkf,
+        FilterKind::Gdm => Variant::Gdm,
+        FilterKind::DmAkf => Variant::DmAkf,
+    };
+    let mut runs: Vec<((ExcitationKind, bool, u64), MatrixRow)> = Vec::new();
+    for t in &TARGETS {
+        let mut judged = Vec::new();
+        for seed in 1..=8u64 {
+            let key = (t.excitation, t.matched, seed);
+            if !runs.iter().any(|r| r.0 == key) {
+                let mut case = Case::science(t.excitation, cfg.tip.filter, t.matched);
+                case.rate_hz = rate;
+                case.noise_pct = noise_pct_at(5.0, rate);
+                case.oversample = oversample_at(10, rate);
+                case.seed = seed;
+                case.input_hold = cfg.tip.input_hold;
+                case.tuning = cfg.tip.tuning();
+                let r = run(&case).unwrap();
+                let row = MatrixRow {
+                    preset: case.preset,
+                    excitation: case.excitation,
+                    variant,
+                    matched: case.matched,
+                    noise_pct: 5.0,
+                    band: r.band,
+                    raw: r.raw,
+                    events: r.events,
+                    coverage_pct: r.coverage_pct,
+                    nis: r.nis,
+                    step_ns: 0.0,
+                };
+                runs.push((key, row));
+            }
+            let row = &runs.iter().find(|r| r.0 == key).unwrap().1;
+            judged.extend(t.judge(row));
+        }
+        let what = format!("{} / {} at {rate} Hz", t.label, variant.name());
+        let &(_, k, short) = LIVE_ACHIEVED
+            .iter()
+            .find(|a| a.0 == t.label)
+            .unwrap_or_else(|| panic!("{what}: not in the table"));
+        let met = judged.iter().filter(|j| j.1).count();
+        let xs: Vec<f64> = judged.iter().map(|j| j.0).collect();
+        let mean = SeedStat::of(&xs).unwrap().mean;
+        assert_eq!(judged.len(), 8, "{what}");
+        assert!(met >= k, "{what}: met in {met}/8, was {k}/8 (mean {mean:.2})");
+        let got = t.shortfall(mean);
+        assert!(
+            got <= short + 0.05,
+            "{what}: off by {got:.3} points, was {short} (mean {mean:.2})"
+        );
+    }
+}
