@@ -669,10 +669,7 @@ fn the_summary_names_the_tip_accuracy_filter_truth_band_and_scale() {
     assert_eq!(a["filter"], embedded.tip.filter.to_string(), "{a}");
     assert_eq!(a["preset"], embedded.tip.preset.to_string(), "{a}");
     assert_eq!(a["rate_hz"].as_f64(), Some(embedded.stream.accel_rate_hz));
-    assert!(
-        a["truth"].as_str().unwrap().starts_with("simulator"),
-        "{a}"
-    );
+    assert!(a["truth"].as_str().unwrap().starts_with("simulator"), "{a}");
     assert!(a["band"].as_str().unwrap().contains("high-pass"), "{a}");
     // f1/3 of blade-1m-tip (f1 ≈ 5.96 Hz, SCIENCE §5).
     let cutoff = a["band_cutoff_hz"].as_f64().unwrap();

@@ -116,7 +116,13 @@ impl Config {
                 why,
             });
         }
-        range("tip.force_psd_n2_per_hz", t.force_psd_n2_per_hz, 1e-12, 1e6, "N²/Hz")?;
+        range(
+            "tip.force_psd_n2_per_hz",
+            t.force_psd_n2_per_hz,
+            1e-12,
+            1e6,
+            "N²/Hz",
+        )?;
         range(
             "tip.accel_noise_mps2_per_rthz",
             t.accel_noise_mps2_per_rthz,
@@ -124,8 +130,20 @@ impl Config {
             1e2,
             "m/s²/√Hz",
         )?;
-        range("tip.force_walk_n_per_rts", t.force_walk_n_per_rts, 1e-9, 1e9, "N/√s")?;
-        range("tip.dummy_sigma_m_rts", t.dummy_sigma_m_rts, 1e-12, 1e3, "m·√s")?;
+        range(
+            "tip.force_walk_n_per_rts",
+            t.force_walk_n_per_rts,
+            1e-9,
+            1e9,
+            "N/√s",
+        )?;
+        range(
+            "tip.dummy_sigma_m_rts",
+            t.dummy_sigma_m_rts,
+            1e-12,
+            1e3,
+            "m·√s",
+        )?;
         range("tip.model_error_ratio", t.model_error_ratio, 0.0, 10.0, "")
     }
 

@@ -238,21 +238,44 @@ impl TipFilterConfig {
     pub fn per_sample_key(&self) -> Option<(&'static str, String)> {
         let r = self.rate_hz;
         let (key, v, new, conv) = if let Some(v) = self.sigma_u_n {
-            ("sigma_u_n", v, "force_psd_n2_per_hz", rate_free::force_psd(v, r))
+            (
+                "sigma_u_n",
+                v,
+                "force_psd_n2_per_hz",
+                rate_free::force_psd(v, r),
+            )
         } else if let Some(v) = self.sigma_v_mps2 {
-            ("sigma_v_mps2", v, "accel_noise_mps2_per_rthz", rate_free::accel_density(v, r))
+            (
+                "sigma_v_mps2",
+                v,
+                "accel_noise_mps2_per_rthz",
+                rate_free::accel_density(v, r),
+            )
         } else if let Some(v) = self.input_walk_n {
-            ("input_walk_n", v, "force_walk_n_per_rts", rate_free::walk_intensity(v, r))
+            (
+                "input_walk_n",
+                v,
+                "force_walk_n_per_rts",
+                rate_free::walk_intensity(v, r),
+            )
         } else if let Some(v) = self.dummy_sigma_m {
-            ("dummy_sigma_m", v, "dummy_sigma_m_rts", rate_free::dummy_density(v, r))
+            (
+                "dummy_sigma_m",
+                v,
+                "dummy_sigma_m_rts",
+                rate_free::dummy_density(v, r),
+            )
         } else {
             return None;
         };
-        Some((key, format!(
-            "{v} is a per-sample value, which changes meaning with the sample rate; \
+        Some((
+            key,
+            format!(
+                "{v} is a per-sample value, which changes meaning with the sample rate; \
              write {new} = {conv:.4e} instead (the same filter at rate_hz = {r} Hz; \
              docs/accuracy.md, \"Rate-free tuning\")"
-        )))
+            ),
+        ))
     }
 
     /// The input hold the filter model is built with: `input_hold`, except that GDM always

@@ -166,8 +166,9 @@ fn solve_dare(
                 }
                 let s = &h_s * &p_s * h_s.transpose() + r;
                 let s_inv = s.try_inverse().ok_or(KalmanError::DareDiverged)?;
-                let next = &a_s * (&p_s - &p_s * h_s.transpose() * s_inv * &h_s * &p_s) * a_s.transpose()
-                    + &q_s;
+                let next =
+                    &a_s * (&p_s - &p_s * h_s.transpose() * s_inv * &h_s * &p_s) * a_s.transpose()
+                        + &q_s;
                 let next = (&next + next.transpose()) * 0.5;
                 let r_next = residual(&a_s, &h_s, &q_s, r, &next)?;
                 if !(r_next < res) {

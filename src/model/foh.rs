@@ -225,10 +225,17 @@ mod tests {
         }
         let cm = ContinuousModel::from_second_order(&sys).unwrap();
         let dm = foh(&cm, 1000.0).unwrap();
-        assert!((cm.d - d_zoh).abs() < 1e-9 * cm.d, "D {} vs modal {d_zoh}", cm.d);
-        assert!((dm.d - d_foh).abs() < 1e-6 * d_foh.abs(), "D′ {} vs modal {d_foh}", dm.d);
+        assert!(
+            (cm.d - d_zoh).abs() < 1e-9 * cm.d,
+            "D {} vs modal {d_zoh}",
+            cm.d
+        );
+        assert!(
+            (dm.d - d_foh).abs() < 1e-6 * d_foh.abs(),
+            "D′ {} vs modal {d_foh}",
+            dm.d
+        );
         // 7.07, not the ≈ 11.9 SCIENCE §2a quoted (see docs/accuracy.md).
         assert!((dm.d - 7.07).abs() < 0.01, "{}", dm.d);
     }
-
 }

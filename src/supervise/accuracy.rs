@@ -35,7 +35,10 @@ impl LiveTipScore {
     pub fn from_config(cfg: &Config) -> Option<Self> {
         let spec = crate::kalman::design::model_spec(&cfg.tip).ok()?;
         let sys = spec.second_order().ok()?;
-        let f1 = *crate::model::modes(&sys.k, &sys.m).ok()?.freq_hz().first()?;
+        let f1 = *crate::model::modes(&sys.k, &sys.m)
+            .ok()?
+            .freq_hz()
+            .first()?;
         let rate_hz = cfg.stream.accel_rate_hz;
         let cutoff_hz = f1 / 3.0;
         let t = &cfg.sim.tip;

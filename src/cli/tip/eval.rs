@@ -12,8 +12,8 @@ use crate::model::analytic::ConvergenceTable;
 use crate::plot::tip as plots;
 use crate::sim::tip::Hold;
 use crate::sim::tip::matrix::{
-    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps, noise_pct_at,
-    oversample_at, run_seeds,
+    FIGURE_CELLS, MatrixReport, MatrixRow, MatrixSpec, fastest_steps, noise_pct_at, oversample_at,
+    run_seeds,
 };
 use crate::sim::tip::rates::{RateRow, rate_rows};
 use crate::sim::tip::sensitivity::{FilterSensitivity, sensitivity};
@@ -316,7 +316,11 @@ fn print_rates(out: &mut dyn Write, rates: &[f64], rows: &[RateRow]) -> anyhow::
         "| preset | excitation | filter | truth | noise % (1 kHz) | metric | {} | max shift | ≤ 1 point |",
         heads.join(" | ")
     )?;
-    writeln!(out, "|---|---|---|---|---|---|{}---|---|", "---|".repeat(rates.len()))?;
+    writeln!(
+        out,
+        "|---|---|---|---|---|---|{}---|---|",
+        "---|".repeat(rates.len())
+    )?;
     for r in rows {
         let means: Vec<String> = r.means.iter().map(|m| format!("{m:+.2}")).collect();
         writeln!(

@@ -6,12 +6,12 @@
 use serde::Serialize;
 
 use super::{ExcitationKind, Hold, SimError, TipSimConfig, TruthRecord, simulate};
+use crate::kalman::config::Tuning;
 pub use crate::kalman::metrics::event_windows;
 use crate::kalman::metrics::{
     EventStats, Scores, band_trim, coverage_2sigma_pct, dynamic_band, event_peak_errors, nrmse_pct,
     peak_error_pct,
 };
-use crate::kalman::config::Tuning;
 use crate::kalman::{FilterKind, FilterModel, KalmanError, TipFilterConfig, build_from_model};
 use crate::model::{InputHold, Mismatch, Preset};
 

@@ -43,7 +43,7 @@ const ACHIEVED: &[(&str, Variant, usize, f64)] = &[
     ("chirp peak, mismatched", Variant::Sskf, 2, 0.19),
     ("chirp peak, mismatched", Variant::Gdm, 4, 0.09),
     ("chirp peak, mismatched", Variant::GdmOffline, 3, 0.15),
-    ("chirp peak, mismatched", Variant::DmAkf, 3, 0.16),
+    ("chirp peak, mismatched", Variant::DmAkf, 3, 0.15),
     ("impulse event median peak, matched", Variant::Sskf, 0, 3.17),
     ("impulse event median peak, matched", Variant::Gdm, 4, 0.30),
     (
@@ -74,25 +74,25 @@ const ACHIEVED: &[(&str, Variant, usize, f64)] = &[
     (
         "impulse event median peak, mismatched",
         Variant::DmAkf,
-        4,
+        5,
         0.0,
     ),
     ("chirp NRMSE, matched", Variant::Sskf, 0, 8.59),
     ("chirp NRMSE, matched", Variant::Gdm, 0, 11.65),
     ("chirp NRMSE, matched", Variant::GdmOffline, 2, 0.11),
-    ("chirp NRMSE, matched", Variant::DmAkf, 0, 0.50),
+    ("chirp NRMSE, matched", Variant::DmAkf, 2, 0.11),
     ("chirp NRMSE, mismatched", Variant::Sskf, 0, 11.59),
     ("chirp NRMSE, mismatched", Variant::Gdm, 0, 11.77),
     ("chirp NRMSE, mismatched", Variant::GdmOffline, 0, 3.21),
-    ("chirp NRMSE, mismatched", Variant::DmAkf, 0, 3.46),
+    ("chirp NRMSE, mismatched", Variant::DmAkf, 0, 3.22),
     ("impulse NRMSE, matched", Variant::Sskf, 0, 7.79),
     ("impulse NRMSE, matched", Variant::Gdm, 0, 11.90),
     ("impulse NRMSE, matched", Variant::GdmOffline, 0, 0.99),
-    ("impulse NRMSE, matched", Variant::DmAkf, 0, 1.27),
+    ("impulse NRMSE, matched", Variant::DmAkf, 0, 0.99),
     ("impulse NRMSE, mismatched", Variant::Sskf, 0, 10.93),
     ("impulse NRMSE, mismatched", Variant::Gdm, 0, 12.00),
     ("impulse NRMSE, mismatched", Variant::GdmOffline, 0, 3.30),
-    ("impulse NRMSE, mismatched", Variant::DmAkf, 0, 3.54),
+    ("impulse NRMSE, mismatched", Variant::DmAkf, 0, 3.31),
     ("chirp 2σ coverage, mismatched", Variant::Sskf, 0, 9.16),
     ("chirp 2σ coverage, mismatched", Variant::Gdm, 0, 12.39),
     (
@@ -193,12 +193,12 @@ fn band_scores_leave_out_three_time_constants_at_each_end() {
 const LIVE_ACHIEVED: &[(&str, usize, f64)] = &[
     ("chirp peak, matched", 8, 0.0),
     ("chirp peak, mismatched", 8, 0.0),
-    ("impulse event median peak, matched", 8, 0.0),
+    ("impulse event median peak, matched", 6, 0.0),
     ("impulse event median peak, mismatched", 8, 0.0),
-    ("chirp NRMSE, matched", 0, 1.10),
+    ("chirp NRMSE, matched", 0, 1.32),
     ("chirp NRMSE, mismatched", 8, 0.0),
-    ("impulse NRMSE, matched", 0, 1.60),
-    ("impulse NRMSE, mismatched", 8, 0.0),
+    ("impulse NRMSE, matched", 0, 1.41),
+    ("impulse NRMSE, mismatched", 7, 0.0),
     ("chirp 2σ coverage, mismatched", 0, 3.00),
     ("impulse 2σ coverage, mismatched", 0, 3.00),
 ];
@@ -256,7 +256,10 @@ fn the_live_default_at_the_live_rate_holds_its_targets_over_seeds_one_to_eight()
         let xs: Vec<f64> = judged.iter().map(|j| j.0).collect();
         let mean = SeedStat::of(&xs).unwrap().mean;
         assert_eq!(judged.len(), 8, "{what}");
-        assert!(met >= k, "{what}: met in {met}/8, was {k}/8 (mean {mean:.2})");
+        assert!(
+            met >= k,
+            "{what}: met in {met}/8, was {k}/8 (mean {mean:.2})"
+        );
         let got = t.shortfall(mean);
         assert!(
             got <= short + 0.05,

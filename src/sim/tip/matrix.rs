@@ -9,8 +9,8 @@ use serde::Serialize;
 use super::ExcitationKind;
 use super::Hold;
 use super::eval::{Case, CaseResult, EvalError, Variant, prepare, run_prepared};
-use crate::kalman::metrics::{EventStats, Scores};
 use crate::kalman::config::Tuning;
+use crate::kalman::metrics::{EventStats, Scores};
 use crate::kalman::{FilterKind, KalmanError, TipFilterConfig, build};
 use crate::model::{InputHold, Preset};
 
