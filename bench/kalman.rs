@@ -78,10 +78,8 @@ fn main() {
         }
     };
     let input = truth.accel_mps2;
-    let config = TipFilterConfig {
-        sigma_v_mps2: truth.sigma_v_mps2,
-        ..TipFilterConfig::default()
-    };
+    let mut config = TipFilterConfig::default();
+    config.set_sensor_sigma(truth.sigma_v_mps2);
     let model = match FilterModel::new(&config) {
         Ok(m) => m,
         Err(e) => {

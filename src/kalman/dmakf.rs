@@ -171,7 +171,7 @@ fn solve_dare(
                         + &q_s;
                 let next = (&next + next.transpose()) * 0.5;
                 let r_next = residual(&a_s, &h_s, &q_s, r, &next)?;
-                if !(r_next < res) {
+                if r_next.is_nan() || r_next >= res {
                     break;
                 }
                 (p_s, res) = (next, r_next);
