@@ -327,7 +327,7 @@ fn python_publisher_refuses_a_bad_csv_line_and_publishes_nothing() {
 // check-source, record, replay (no Python needed)
 
 const TEST_CFG: &str = "[stream]\naccel_rate_hz = 1000.0\nbuffer_s = 1.0\n\n[tip]\n\
-    preset = \"blade-1m-tip\"\nfilter = \"sskf\"\nforce_psd_n2_per_hz = 2e-3\naccel_noise_mps2_per_rthz = 0.0894\n";
+    preset = \"blade-1m-tip\"\nfilter = \"sskf\"\nforce_psd_n2_per_hz = 2e-3\naccel_noise_mps2_per_rthz = 0.08944271909999159\n";
 
 fn write_cfg(dir: &Path) -> PathBuf {
     let cfg = dir.join("cfg.toml");
@@ -350,8 +350,8 @@ fn offline_deflections(prefix: &str, csv: &Path, dir: &Path) -> Vec<f64> {
             "1000",
             "--sigma-v-mps2",
             "2.0",
-            "--sigma-u-n",
-            "1.0",
+            "--force-psd-n2-per-hz",
+            "2e-3",
         ],
     )
     .output()
