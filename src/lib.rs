@@ -21,6 +21,7 @@
 //! | [`formats`] | file and environment formats: CSV, MCAP, the launch environment |
 //! | [`tools`] | what the operator tools compute: echo, hz, check-source, record, replay, pub |
 //! | [`fleet`] | the wind farm on Zenoh: the hub gateway, the fleet view, synthetic hubs, raw on demand |
+//! | [`web`] | `fleet serve`: the control-room web page, its JSON API and live updates |
 //! | [`plot`] | PNG figures, drawn only from result structs |
 //! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
 //!
@@ -50,3 +51,4 @@ pub mod stream;
 pub mod supervise;
 pub mod tools;
 pub mod transport;
+pub mod web;

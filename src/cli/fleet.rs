@@ -31,6 +31,8 @@ pub enum FleetCommand {
     Simulate(SimulateArgs),
     /// The scale table: router, simulator and a fleet client per hub count, measured here.
     Bench(BenchArgs),
+    /// The control-room web page: farm, hub and alarms views, JSON API, live updates.
+    Serve(crate::cli::fleet_serve::ServeArgs),
 }
 
 /// `hubwatch fleet bench`
@@ -89,7 +91,7 @@ pub struct ConnectArgs {
 }
 
 impl ConnectArgs {
-    fn endpoints(&self) -> anyhow::Result<Endpoints> {
+    pub(crate) fn endpoints(&self) -> anyhow::Result<Endpoints> {
         if let Some(why) = crate::config::fleet::endpoint_error(&self.connect) {
             anyhow::bail!("--connect {}: {why}", self.connect);
         }
@@ -458,6 +460,7 @@ impl FleetCommand {
             FleetCommand::Query(a) => a.run(out),
             FleetCommand::Simulate(a) => a.run(out),
             FleetCommand::Bench(a) => a.run(out),
+            FleetCommand::Serve(a) => a.run(out),
         }
     }
 }

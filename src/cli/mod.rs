@@ -16,6 +16,7 @@ pub mod bench;
 pub mod bolts;
 pub mod common;
 pub mod fleet;
+pub mod fleet_serve;
 pub mod hardware;
 pub mod ipc;
 pub mod publish;

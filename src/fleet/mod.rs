@@ -14,8 +14,10 @@
 //! - [`view`]: the pure [`view::FleetView`] (JSON for `fleet status` and a web server);
 //! - [`client`]: the fleet side — status, watch, raw query to MCAP;
 //! - [`synth`], [`simulate`]: synthetic hubs and `fleet simulate` (real sets too);
-//! - [`bench`]: `fleet bench`, the scale table.
+//! - [`bench`]: `fleet bench`, the scale table;
+//! - [`acks`]: alarm acknowledgements shared by the control-room servers (`fleet serve`).
 
+pub mod acks;
 pub mod alarms;
 pub mod bench;
 pub mod client;
