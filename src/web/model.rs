@@ -143,14 +143,14 @@ impl WebModel {
                 let sec = now / 1_000_000_000;
                 match h.tip.back_mut() {
                     Some(t) if t.sec == sec => {
-                        t.peak_m = t.peak_m.max(s.peak_m);
+                        t.peak_m = t.peak_m.max(s.peak_m.abs());
                         t.rms_sq_sum += s.rms_m * s.rms_m;
                         t.windows += 1;
                     }
                     _ => {
                         h.tip.push_back(TipSecond {
                             sec,
-                            peak_m: s.peak_m,
+                            peak_m: s.peak_m.abs(),
                             rms_sq_sum: s.rms_m * s.rms_m,
                             windows: 1,
                         });
@@ -272,7 +272,7 @@ impl WebModel {
                 "age_s": round(secs(now.saturating_sub(h.last_seen_ns)), 1),
                 "worst": self.worst(key, now),
                 "open_alarms": h.open_alarms.len(), "unacked": u,
-                "peak_m": h.tip.map(|t| round(t.peak_m, 5)),
+                "peak_m": h.tip.map(|t| round(t.peak_m.abs(), 5)),
                 "spark": spark,
             }));
         }

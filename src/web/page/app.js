@@ -226,7 +226,7 @@
     $("hub-age").textContent = `last heard ${fmtAge(d.age_s)} ago · ${d.alarms_received} alarms received`;
     $("bolts").tBodies[0].innerHTML = d.bolts.map((b) =>
       `<tr data-bolt="${b.bolt}"><td>${lightHtml(off ? "nodata" : b.light)}</td><td>${b.bolt}</td>` +
-      `<td>${b.light === "nodata" ? "–" : `${b.torque_ftlb.toFixed(1)} [${b.torque_lo_ftlb.toFixed(1)}, ${b.torque_hi_ftlb.toFixed(1)}]`}</td>` +
+      `<td>${b.light === "nodata" ? "–" : b.torque_ftlb.toFixed(1) + (b.torque_lo_ftlb || b.torque_hi_ftlb ? ` [${b.torque_lo_ftlb.toFixed(1)}, ${b.torque_hi_ftlb.toFixed(1)}]` : " [interval not sent]")}</td>` +
       `<td>${fmtAge(b.age_s)}</td><td class="hist">${b.history.slice(0, 8).map((x) =>
         `<span title="${fmtAge(x.ago_s)} ago, ${x.torque_ftlb} ft·lbf">${lightHtml(x.light)}</span>`).join("")}</td></tr>`).join("");
     $("bolts-empty").hidden = d.bolts.length > 0;
