@@ -15,7 +15,7 @@ use zenoh::Wait;
 use zenoh::sample::Sample;
 use zenoh_ext::{
     AdvancedPublisher, AdvancedPublisherBuilderExt, AdvancedSubscriber,
-    AdvancedSubscriberBuilderExt, CacheConfig, HistoryConfig,
+    AdvancedSubscriberBuilderExt, CacheConfig, HistoryConfig, MissDetectionConfig, RecoveryConfig,
 };
 
 use super::model::WebModel;
@@ -102,6 +102,7 @@ pub fn start(
         .session()
         .declare_subscriber(ALL_ACKS)
         .history(HistoryConfig::default().detect_late_publishers())
+        .recovery(RecoveryConfig::default().heartbeat())
         .callback(move |s: Sample| {
             let _ = tx.send((
                 s.key_expr().as_str().to_string(),
@@ -243,6 +244,8 @@ impl Link {
                 .reliability(zenoh::qos::Reliability::Reliable)
                 .congestion_control(zenoh::qos::CongestionControl::Block)
                 .cache(CacheConfig::default().max_samples(ACK_CACHE))
+                // Sequence numbers (a cache alone would need Zenoh timestamping).
+                .sample_miss_detection(MissDetectionConfig::default().heartbeat(PERIODIC))
                 .publisher_detection()
                 .wait()
                 .map_err(|e| format!("{zkey}: {e}"))?;
