@@ -34,7 +34,10 @@ fn browser_dir() -> PathBuf {
 /// Why the browser tests cannot run here, if they cannot.
 fn missing() -> Option<String> {
     if !Path::new(&chromium()).exists() {
-        return Some(format!("{} not found (apt-get install chromium)", chromium()));
+        return Some(format!(
+            "{} not found (apt-get install chromium)",
+            chromium()
+        ));
     }
     if Command::new("node").arg("--version").output().is_err() {
         return Some("node not found".into());
@@ -68,7 +71,10 @@ fn router(prefix: &str) -> (ChildGuard, String) {
     let port = free_port();
     let ep = format!("tcp/127.0.0.1:{port}");
     let r = spawn_hubwatch("router", prefix, &["fleet", "router", "--listen", &ep]);
-    assert!(wait_until(LONG, || listening(port)), "the router never listened on {ep}");
+    assert!(
+        wait_until(LONG, || listening(port)),
+        "the router never listened on {ep}"
+    );
     (r, ep)
 }
 
@@ -80,7 +86,10 @@ fn server(prefix: &str, ep: &str) -> (ChildGuard, String) {
         prefix,
         &["fleet", "serve", "--connect", ep, "--http", &http],
     );
-    assert!(wait_until(LONG, || listening(port)), "fleet serve never listened on {http}");
+    assert!(
+        wait_until(LONG, || listening(port)),
+        "fleet serve never listened on {http}"
+    );
     (s, format!("http://{http}/"))
 }
 
@@ -129,7 +138,11 @@ impl Driver {
                 }
             }
         });
-        Driver { child, stdin, lines }
+        Driver {
+            child,
+            stdin,
+            lines,
+        }
     }
 
     /// Waits for `STEP name`, returns its JSON (Null without); panics on `FAIL` or the end.
@@ -179,7 +192,16 @@ fn control_room_in_a_real_browser() {
     let _sim = spawn_hubwatch(
         "simulate",
         &p.prefix,
-        &["fleet", "simulate", "--hubs", "19", "--site", "sim", "--connect", &ep],
+        &[
+            "fleet",
+            "simulate",
+            "--hubs",
+            "19",
+            "--site",
+            "sim",
+            "--connect",
+            &ep,
+        ],
     );
     let (_a, url_a) = server(&p.prefix, &ep);
     let (_b, url_b) = server(&p.prefix, &ep);
@@ -191,8 +213,16 @@ fn control_room_in_a_real_browser() {
         "simulate west",
         &p.prefix,
         &[
-            "fleet", "simulate", "--hubs", "1", "--site", "west", "--loosen", "0:4:6",
-            "--connect", &ep,
+            "fleet",
+            "simulate",
+            "--hubs",
+            "1",
+            "--site",
+            "west",
+            "--loosen",
+            "0:4:6",
+            "--connect",
+            &ep,
         ],
     );
     d.send("go");
@@ -201,13 +231,17 @@ fn control_room_in_a_real_browser() {
     assert_eq!(red["red"], serde_json::json!(["west/syn-000"]), "{red}");
     let acked = d.step("acked");
     assert!(
-        acked["page_b"].as_str().is_some_and(|s| s.contains("acknowledged by")),
+        acked["page_b"]
+            .as_str()
+            .is_some_and(|s| s.contains("acknowledged by")),
         "{acked}"
     );
     let dl = d.step("downloaded");
     let file = PathBuf::from(dl["file"].as_str().expect("file"));
     assert!(
-        dl["name"].as_str().is_some_and(|n| n.starts_with("west-syn-000-sensor0-3")),
+        dl["name"]
+            .as_str()
+            .is_some_and(|n| n.starts_with("west-syn-000-sensor0-3")),
         "{dl}"
     );
     d.step("kill");
@@ -216,11 +250,17 @@ fn control_room_in_a_real_browser() {
     let gone = d.step("gone");
     assert_eq!(gone["alive"], 19, "{gone}");
     assert!(
-        gone["title"].as_str().is_some_and(|t| t.contains("open alarm")),
+        gone["title"]
+            .as_str()
+            .is_some_and(|t| t.contains("open alarm")),
         "{gone}"
     );
     let ext = d.step("external");
-    assert_eq!(ext["requests"], serde_json::json!([]), "requests not to 127.0.0.1");
+    assert_eq!(
+        ext["requests"],
+        serde_json::json!([]),
+        "requests not to 127.0.0.1"
+    );
     d.exit_ok();
 
     // The download: 3 s of consecutive samples of sensor 0, and `replay` accepts it.
@@ -239,16 +279,34 @@ fn control_room_in_a_real_browser() {
         "{} samples for 3 s at {rate} Hz",
         seqs.len()
     );
-    assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "the samples are not consecutive");
+    assert!(
+        seqs.windows(2).all(|w| w[1] == w[0] + 1),
+        "the samples are not consecutive"
+    );
     let f = file.display().to_string();
     let (ok, o, e) = run_hubwatch(
         &p.prefix,
-        &["replay", &f, "--speed", "max", "--wait-subscribers-s", "0", "--linger-s", "0"],
+        &[
+            "replay",
+            &f,
+            "--speed",
+            "max",
+            "--wait-subscribers-s",
+            "0",
+            "--linger-s",
+            "0",
+        ],
     );
     assert!(ok, "replay refused the download: {o} {e}");
-    assert!(o.contains(&seqs.len().to_string()) || e.contains(&seqs.len().to_string()), "{o} {e}");
+    assert!(
+        o.contains(&seqs.len().to_string()) || e.contains(&seqs.len().to_string()),
+        "{o} {e}"
+    );
     for v in ["farm", "alarms", "hub"] {
-        assert!(out.join(format!("{v}.png")).exists(), "no screenshot of the {v} view");
+        assert!(
+            out.join(format!("{v}.png")).exists(),
+            "no screenshot of the {v} view"
+        );
     }
 }
 
@@ -285,7 +343,16 @@ fn perf_100_hubs_5_pages() {
     let _sim = spawn_hubwatch(
         "simulate",
         &p.prefix,
-        &["fleet", "simulate", "--hubs", "100", "--site", "farm", "--connect", &ep],
+        &[
+            "fleet",
+            "simulate",
+            "--hubs",
+            "100",
+            "--site",
+            "farm",
+            "--connect",
+            &ep,
+        ],
     );
     let (s, url) = server(&p.prefix, &ep);
     let window = Duration::from_secs(30);
@@ -301,20 +368,34 @@ fn perf_100_hubs_5_pages() {
     let out = artefacts();
     let mut d = Driver::start("perf", &url, &url, &out);
     d.step("pages-ready");
-    let busy = cpu_percent(s.pid(), window);
+    let five = cpu_percent(s.pid(), window);
+    d.send("done");
+    d.step("solo-ready");
+    let one = cpu_percent(s.pid(), window / 2);
     d.send("done");
     let r = d.step("renders");
     d.step("external");
     d.exit_ok();
+    let ms = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
     println!(
-        "fleet serve, 100 hubs: CPU {idle:.1} % of a core with no page, {busy:.1} % with 5 pages \
-         ({} s windows); farm render (full update, 100 tiles) over {} renders: p50 {:.2} ms, \
-         p95 {:.2} ms, max {:.2} ms",
-        window.as_secs(),
-        r["count"],
-        r["p50_ms"].as_f64().unwrap_or(f64::NAN),
-        r["p95_ms"].as_f64().unwrap_or(f64::NAN),
-        r["max_ms"].as_f64().unwrap_or(f64::NAN),
+        "fleet serve, 100 hubs: server CPU {idle:.1} % of a core with no page, {five:.1} % with 5 \
+         pages, {one:.1} % with 1 page"
     );
-    assert!(r["count"].as_u64().is_some_and(|n| n > 0), "no render measured: {r}");
+    for (name, k) in [("5 pages", "five"), ("1 page", "one")] {
+        for part in ["total", "script"] {
+            let x = &r[k][part];
+            println!(
+                "farm render of a full update (100 tiles), {name}, {part}: {} renders, p50 {:.2} \
+                 ms, p95 {:.2} ms, max {:.2} ms",
+                x["count"],
+                ms(&x["p50_ms"]),
+                ms(&x["p95_ms"]),
+                ms(&x["max_ms"])
+            );
+        }
+    }
+    assert!(
+        r["five"]["total"]["count"].as_u64().is_some_and(|n| n > 0),
+        "no render measured: {r}"
+    );
 }

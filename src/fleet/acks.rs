@@ -148,7 +148,10 @@ mod tests {
             ..a.clone()
         };
         assert!(!book.insert(&id, later));
-        assert_eq!(book.get("north/t-017", 5, 3).map(|a| a.by.as_str()), Some("ana"));
+        assert_eq!(
+            book.get("north/t-017", 5, 3).map(|a| a.by.as_str()),
+            Some("ana")
+        );
         assert!(book.get("north/t-017", 5, 4).is_none());
         assert_eq!(book.len(), 1);
     }
@@ -161,7 +164,8 @@ mod tests {
         );
         let e = Ack::decode("hubwatch/n/t/alarms/ack", b"{\"seq\":1}").unwrap_err();
         assert!(
-            e.to_string().starts_with("hubwatch/n/t/alarms/ack: acknowledgement payload: missing field"),
+            e.to_string()
+                .starts_with("hubwatch/n/t/alarms/ack: acknowledgement payload: missing field"),
             "{e}"
         );
         let long = "é".repeat(100);

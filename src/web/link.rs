@@ -131,7 +131,7 @@ pub fn start(
 
 impl Link {
     fn run(&mut self, req: &Receiver<Request>, stop: &AtomicBool) {
-        let mut last = Instant::now() - PERIODIC;
+        let mut last: Option<Instant> = None;
         let mut urgent = true;
         while !stop.load(Ordering::Relaxed) {
             let before = (self.fleet.view.hubs.len(), self.fleet.view.alive());
@@ -158,13 +158,14 @@ impl Link {
             while let Ok(r) = req.try_recv() {
                 urgent |= self.answer(r);
             }
-            let due = last.elapsed() >= PERIODIC || (urgent && last.elapsed() >= URGENT);
+            let due =
+                last.is_none_or(|l| l.elapsed() >= PERIODIC || (urgent && l.elapsed() >= URGENT));
             if due {
                 if urgent {
                     self.alarms_version += 1;
                 }
                 self.publish();
-                last = Instant::now();
+                last = Some(Instant::now());
                 urgent = false;
             }
         }
@@ -224,7 +225,9 @@ impl Link {
     fn ack(&mut self, hub: &HubId, run_ns: u64, seq: u64, by: &str) -> Result<bool, String> {
         let key = hub.to_string();
         if !self.model.has_alarm(&key, run_ns, seq) {
-            return Err(format!("{key}: no alarm run {run_ns} seq {seq} received here"));
+            return Err(format!(
+                "{key}: no alarm run {run_ns} seq {seq} received here"
+            ));
         }
         if self.model.acks.get(&key, run_ns, seq).is_some() {
             return Ok(false);

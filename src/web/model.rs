@@ -119,7 +119,12 @@ pub fn alarm_text(a: &Alarm) -> String {
         PROCESS_HUNG => format!("{name} stopped its heartbeat (hung or gone)"),
         STALE_INPUT => format!("{name}: stale input"),
         CLEARED => format!("{name}: {} cleared", alarm_kind::name(a.value)),
-        _ => format!("{} subject {} value {}", alarm_kind::name(a.kind), a.subject, a.value),
+        _ => format!(
+            "{} subject {} value {}",
+            alarm_kind::name(a.kind),
+            a.subject,
+            a.value
+        ),
     }
 }
 
@@ -263,10 +268,9 @@ impl WebModel {
                     x.tip.iter().skip(n).map(|t| round(t.peak_m, 5)).collect()
                 })
                 .unwrap_or_default();
-            let (site, hub) = h
-                .id
-                .as_ref()
-                .map_or(("", ""), |i| (i.site.as_str(), i.hub.as_str()));
+            let (site, hub) =
+                h.id.as_ref()
+                    .map_or(("", ""), |i| (i.site.as_str(), i.hub.as_str()));
             hubs.push(json!({
                 "id": key, "site": site, "hub": hub, "state": state,
                 "age_s": round(secs(now.saturating_sub(h.last_seen_ns)), 1),
@@ -441,20 +445,50 @@ mod tests {
         let f = m.farm(&v, S);
         assert_eq!(f["hubs"][0]["worst"], "nodata", "a hub without bolts");
         assert_eq!(f["hubs"][0]["state"], "alive");
-        assert!(feed(&mut v, &mut m, "hubwatch/s/h/bolts/1", &bolt(1, bolt_status::GREEN), S));
+        assert!(feed(
+            &mut v,
+            &mut m,
+            "hubwatch/s/h/bolts/1",
+            &bolt(1, bolt_status::GREEN),
+            S
+        ));
         // A repeated light is not urgent.
-        assert!(!feed(&mut v, &mut m, "hubwatch/s/h/bolts/1", &bolt(1, bolt_status::GREEN), 2 * S));
+        assert!(!feed(
+            &mut v,
+            &mut m,
+            "hubwatch/s/h/bolts/1",
+            &bolt(1, bolt_status::GREEN),
+            2 * S
+        ));
         assert_eq!(m.farm(&v, 2 * S)["hubs"][0]["worst"], "green");
         // An unknown status is no data, and no data beats green.
-        feed(&mut v, &mut m, "hubwatch/s/h/bolts/4", &bolt(4, bolt_status::UNKNOWN), 2 * S);
+        feed(
+            &mut v,
+            &mut m,
+            "hubwatch/s/h/bolts/4",
+            &bolt(4, bolt_status::UNKNOWN),
+            2 * S,
+        );
         assert_eq!(m.farm(&v, 2 * S)["hubs"][0]["worst"], "nodata");
-        feed(&mut v, &mut m, "hubwatch/s/h/bolts/4", &bolt(4, bolt_status::YELLOW), 3 * S);
+        feed(
+            &mut v,
+            &mut m,
+            "hubwatch/s/h/bolts/4",
+            &bolt(4, bolt_status::YELLOW),
+            3 * S,
+        );
         assert_eq!(m.farm(&v, 3 * S)["hubs"][0]["worst"], "yellow");
         // 15 s after bolt 1's last status (and > 3 s after anything): bolt 1 is no data, the
         // hub is stale; yellow still wins over no data.
         let late = 2 * S + 15 * S + 1;
         let f = m.farm(&v, late);
-        assert_eq!((f["hubs"][0]["worst"].as_str(), f["hubs"][0]["state"].as_str()), (Some("yellow"), Some("stale")));
+        assert_eq!(
+            (
+                f["hubs"][0]["worst"].as_str(),
+                f["hubs"][0]["state"].as_str()
+            ),
+            (Some("yellow"), Some("stale"))
+        );
         let h = m.hub(&v, "s/h", late, 0).expect("seen");
         assert_eq!(h["bolts"][0]["light"], "nodata");
         assert_eq!(h["bolts"][0]["reported"], "green");
@@ -476,7 +510,13 @@ mod tests {
                 rms_m: i as f64 * 1e-3,
                 ..Default::default()
             };
-            feed(&mut v, &mut m, "hubwatch/s/h/tip", &to_vec(&t), 7 * S + i * S / 20);
+            feed(
+                &mut v,
+                &mut m,
+                "hubwatch/s/h/tip",
+                &to_vec(&t),
+                7 * S + i * S / 20,
+            );
         }
         let t = TipSummary {
             peak_m: 0.5e-3,
@@ -491,8 +531,15 @@ mod tests {
         assert_eq!(hist[0]["peak_m"], 0.01);
         // RMS of a second = sqrt(mean of the windows' squares): sqrt(385/10) mm.
         let want = (385.0f64 / 10.0).sqrt() * 1e-3;
-        assert!((hist[0]["rms_m"].as_f64().unwrap() - want).abs() < 1e-6, "{}", hist[0]);
-        assert_eq!(m.farm(&v, 8 * S)["hubs"][0]["spark"], serde_json::json!([0.01, 0.0005]));
+        assert!(
+            (hist[0]["rms_m"].as_f64().unwrap() - want).abs() < 1e-6,
+            "{}",
+            hist[0]
+        );
+        assert_eq!(
+            m.farm(&v, 8 * S)["hubs"][0]["spark"],
+            serde_json::json!([0.01, 0.0005])
+        );
     }
 
     #[test]
@@ -510,11 +557,20 @@ mod tests {
                 severity: value - 1,
                 ..Default::default()
             };
-            assert!(feed(&mut v, &mut m, "hubwatch/s/h/alarms", &to_vec(&a), (seq + 1) * S));
+            assert!(feed(
+                &mut v,
+                &mut m,
+                "hubwatch/s/h/alarms",
+                &to_vec(&a),
+                (seq + 1) * S
+            ));
         }
         let l = m.alarms(&v, None, 10, 3 * S, 10_000);
         assert_eq!(l[0]["text"], "bolt 4 yellow → red");
-        assert_eq!((l[0]["open"].as_bool(), l[1]["open"].as_bool()), (Some(true), Some(false)));
+        assert_eq!(
+            (l[0]["open"].as_bool(), l[1]["open"].as_bool()),
+            (Some(true), Some(false))
+        );
         assert_eq!(l[1]["t_unix_ms"], 8_000);
         assert_eq!(m.farm(&v, 3 * S)["unacked"], 1);
         assert!(m.has_alarm("s/h", 9, 1) && !m.has_alarm("s/h", 9, 2));
@@ -528,9 +584,15 @@ mod tests {
         assert!(m.on_ack(&id, ack.clone()));
         assert!(!m.on_ack(&id, ack));
         let l = m.alarms(&v, Some("s/h"), 1, 3 * S, 0);
-        assert_eq!((l[0]["acked"].as_bool(), l[0]["acked_by"].as_str()), (Some(true), Some("ana")));
+        assert_eq!(
+            (l[0]["acked"].as_bool(), l[0]["acked_by"].as_str()),
+            (Some(true), Some("ana"))
+        );
         assert_eq!(l.as_array().map(Vec::len), Some(1));
         let f = m.farm(&v, 3 * S);
-        assert_eq!((f["open_alarms"].as_u64(), f["unacked"].as_u64()), (Some(1), Some(0)));
+        assert_eq!(
+            (f["open_alarms"].as_u64(), f["unacked"].as_u64()),
+            (Some(1), Some(0))
+        );
     }
 }

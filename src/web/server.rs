@@ -46,17 +46,35 @@ type Shared = Arc<AppState>;
 fn text(code: StatusCode, msg: impl Into<String>) -> Response {
     let mut m = msg.into();
     m.push('\n');
-    (code, [(header::CONTENT_TYPE, "text/plain; charset=utf-8")], m).into_response()
+    (
+        code,
+        [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
+        m,
+    )
+        .into_response()
 }
 
 fn json(body: impl Into<String>) -> Response {
     let b: String = body.into();
-    ([(header::CONTENT_TYPE, "application/json"), (header::CACHE_CONTROL, "no-store")], b)
+    (
+        [
+            (header::CONTENT_TYPE, "application/json"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        b,
+    )
         .into_response()
 }
 
 fn asset(ct: &'static str, body: &'static str) -> Response {
-    ([(header::CONTENT_TYPE, ct), (header::CACHE_CONTROL, "no-cache")], body).into_response()
+    (
+        [
+            (header::CONTENT_TYPE, ct),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        body,
+    )
+        .into_response()
 }
 
 fn hub_id(site: &str, hub: &str) -> Result<HubId, Response> {
@@ -69,7 +87,12 @@ fn hub_id(site: &str, hub: &str) -> Result<HubId, Response> {
 }
 
 async fn ask<T>(s: &AppState, r: Request, rx: oneshot::Receiver<T>) -> Result<T, Response> {
-    let gone = || text(StatusCode::SERVICE_UNAVAILABLE, "the fleet link has stopped");
+    let gone = || {
+        text(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the fleet link has stopped",
+        )
+    };
     s.req.send(r).map_err(|_| gone())?;
     rx.await.map_err(|_| gone())
 }
@@ -77,15 +100,27 @@ async fn ask<T>(s: &AppState, r: Request, rx: oneshot::Receiver<T>) -> Result<T,
 /// The routes.
 pub fn router(state: AppState) -> Router {
     Router::new()
-        .route("/", get(|| async { asset("text/html; charset=utf-8", INDEX) }))
-        .route("/app.js", get(|| async { asset("text/javascript; charset=utf-8", APP_JS) }))
-        .route("/app.css", get(|| async { asset("text/css; charset=utf-8", APP_CSS) }))
+        .route(
+            "/",
+            get(|| async { asset("text/html; charset=utf-8", INDEX) }),
+        )
+        .route(
+            "/app.js",
+            get(|| async { asset("text/javascript; charset=utf-8", APP_JS) }),
+        )
+        .route(
+            "/app.css",
+            get(|| async { asset("text/css; charset=utf-8", APP_CSS) }),
+        )
         .route("/api/farm", get(farm))
         .route("/api/alarms", get(alarms))
         .route("/api/events", get(events))
         .route("/api/hubs/{site}/{hub}", get(hub))
         .route("/api/hubs/{site}/{hub}/raw", get(raw))
-        .route("/api/hubs/{site}/{hub}/alarms/{run_ns}/{seq}/ack", post(ack))
+        .route(
+            "/api/hubs/{site}/{hub}/alarms/{run_ns}/{seq}/ack",
+            post(ack),
+        )
         .fallback(|| async { text(StatusCode::NOT_FOUND, "no such page or API path") })
         .with_state(Arc::new(state))
 }
@@ -186,7 +221,12 @@ async fn raw(
     };
     let sensor: u32 = match q.sensor.as_deref().unwrap_or("0").parse() {
         Ok(x) => x,
-        Err(_) => return text(StatusCode::BAD_REQUEST, "sensor: give a sensor id (0, 1, …)"),
+        Err(_) => {
+            return text(
+                StatusCode::BAD_REQUEST,
+                "sensor: give a sensor id (0, 1, …)",
+            );
+        }
     };
     let st = s.clone();
     let id2 = id.clone();
@@ -215,7 +255,10 @@ async fn raw(
                 .into_response()
         }
         Ok(Err(e)) => text(StatusCode::BAD_GATEWAY, format!("raw data of {id}: {e}")),
-        Err(e) => text(StatusCode::INTERNAL_SERVER_ERROR, format!("raw query task: {e}")),
+        Err(e) => text(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("raw query task: {e}"),
+        ),
     }
 }
 
@@ -235,10 +278,7 @@ async fn events(
             alarms_seen = Some(snap.alarms_version);
             evs.push(Ok(Event::default().event("alarms").data(&*snap.alarms)));
         }
-        Some((
-            futures_util::stream::iter(evs),
-            (rx, alarms_seen, false),
-        ))
+        Some((futures_util::stream::iter(evs), (rx, alarms_seen, false)))
     });
     use futures_util::StreamExt;
     Sse::new(stream.flatten()).keep_alive(KeepAlive::default())

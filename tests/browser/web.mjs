@@ -105,14 +105,25 @@ async function perf() {
   const pages = [];
   for (let i = 0; i < n; i++) { const p = await ctx.newPage(); await p.goto(A + "#/farm"); pages.push(p); }
   for (const p of pages) await wait(p, `${hubs} alive tiles`, (k) => document.querySelectorAll(".tile[data-state=alive]").length === k, hubs);
-  for (const p of pages) await p.evaluate(() => { window.hubwatch.renders.length = 0; });
+  const reset = (ps) => Promise.all(ps.map((p) => p.evaluate(() => { window.hubwatch.renders.length = 0; window.hubwatch.scripts.length = 0; })));
+  const stats = async (ps, key) => {
+    const all = [];
+    for (const p of ps) all.push(...(await p.evaluate((k) => window.hubwatch[k].slice(), key)));
+    all.sort((x, y) => x - y);
+    const q = (f) => all.length ? all[Math.min(all.length - 1, Math.floor(f * all.length))] : null;
+    return { count: all.length, p50_ms: q(0.5), p95_ms: q(0.95), max_ms: all[all.length - 1] ?? null };
+  };
+  await reset(pages);
   step("pages-ready");
   await expectLine("done");
-  const all = [];
-  for (const p of pages) all.push(...(await p.evaluate(() => window.hubwatch.renders.slice())));
-  all.sort((x, y) => x - y);
-  const q = (f) => all.length ? all[Math.min(all.length - 1, Math.floor(f * all.length))] : null;
-  step("renders", { count: all.length, p50_ms: q(0.5), p95_ms: q(0.95), max_ms: all[all.length - 1] ?? null });
+  const five = { total: await stats(pages, "renders"), script: await stats(pages, "scripts") };
+  // One page alone as well: the five share the machine's cores.
+  for (const p of pages.slice(1)) await p.close();
+  await reset(pages.slice(0, 1));
+  step("solo-ready");
+  await expectLine("done");
+  const one = { total: await stats(pages.slice(0, 1), "renders"), script: await stats(pages.slice(0, 1), "scripts") };
+  step("renders", { five, one });
 }
 
 let code = 0;

@@ -11,7 +11,7 @@
   const STATES = { alive: "● alive", stale: "◐ stale", gone: "✕ gone" };
   const RANK = { red: 4, yellow: 3, invalid: 2, nodata: 1, green: 0 };
   const OFFLINE_MS = 5000;
-  const hw = { renders: [], farm: null, alarms: [], hub: null, connected: false, updates: 0 };
+  const hw = { renders: [], scripts: [], farm: null, alarms: [], hub: null, connected: false, updates: 0 };
   window.hubwatch = hw;
   let lastMsg = 0, view = "farm", hubKey = null, hubFetching = false;
   const tiles = new Map();
@@ -108,18 +108,21 @@
       set(t, "al", al, (v) => { t.al.textContent = v; t.al.classList.toggle("some", h.open_alarms > 0); });
       set(t, "pk", h.peak_m, (v) => (t.pk.textContent = "peak " + mm(v)));
       set(t, "sp", h.spark.join(","), () => t.pl.setAttribute("points", spark(h.spark)));
-      t.el.title = `${h.id}: ${state}, worst light ${LIGHTS[worst][1]}, ${al}, last heard ${fmtAge(h.age_s)} ago`;
+      set(t, "title", `${h.id}: ${state}, worst light ${LIGHTS[worst][1]}, ${al}`, (v) => (t.el.title = v));
       const next = prev ? prev.nextSibling : grid.firstChild;
       if (next !== t.el) grid.insertBefore(t.el, next);
       prev = t.el;
     }
     $("farm-empty").hidden = f.hubs.length > 0;
     $("shown").textContent = `${list.length} of ${f.hubs.length} shown`;
-    void grid.offsetHeight; // layout inside the measurement
+    performance.mark("hw-render-dom");
+    void grid.offsetHeight; // style and layout inside the measurement
     performance.mark("hw-render-end");
     const m = performance.measure("hw-render-farm", "hw-render-start", "hw-render-end");
+    const js = performance.measure("hw-render-farm-js", "hw-render-start", "hw-render-dom");
     hw.renders.push(m.duration);
-    if (hw.renders.length > 2000) hw.renders.shift();
+    hw.scripts.push(js.duration);
+    if (hw.renders.length > 2000) { hw.renders.shift(); hw.scripts.shift(); }
     performance.clearMarks(); performance.clearMeasures();
   }
   function renderSummary() {
@@ -189,16 +192,18 @@
     g.clearRect(0, 0, w, h);
     const fs = parseFloat(getComputedStyle(document.documentElement).fontSize) * 0.75;
     g.font = `${fs}px system-ui, sans-serif`;
-    const L = fs * 4.2, B = fs * 1.8, T = fs * 0.6, R = fs * 0.8;
     const span = Math.max(60, ...hist.map((p) => p.ago_s));
     const ymax = Math.max(1e-6, ...hist.map((p) => p.peak_m)) * 1.1 * 1000;
+    const digits = ymax >= 100 ? 0 : ymax >= 10 ? 1 : 2;
+    const label = (v) => v.toFixed(digits) + " mm";
+    const L = g.measureText(label(ymax)).width + fs, B = fs * 1.8, T = fs * 0.6, R = fs * 1.6;
     const X = (ago) => L + (1 - ago / span) * (w - L - R);
     const Y = (v) => T + (1 - v / ymax) * (h - T - B);
     g.strokeStyle = "#2d343d"; g.fillStyle = "#9aa3ad"; g.lineWidth = 1;
     for (let i = 0; i <= 4; i++) {
       const v = (ymax * i) / 4, y = Y(v);
       g.beginPath(); g.moveTo(L, y); g.lineTo(w - R, y); g.stroke();
-      g.textAlign = "right"; g.textBaseline = "middle"; g.fillText(v.toFixed(2) + " mm", L - 4, y);
+      g.textAlign = "right"; g.textBaseline = "middle"; g.fillText(label(v), L - 4, y);
     }
     const step = span > 240 ? 60 : 30;
     for (let a = 0; a <= span; a += step) {
@@ -237,7 +242,7 @@
     $("hub-alarms").tBodies[0].innerHTML = d.alarms.map((a) => alarmRow(a, false).replace(/<td><a href[^]*?<\/td>/, "")).join("");
     $("hub-alarms-empty").hidden = d.alarms.length > 0;
     $("tip-span").textContent = Math.max(1, Math.round(Math.max(0, ...d.tip_history.map((p) => p.ago_s)) / 60));
-    $("tip-now").textContent = d.tip ? `window now: peak ${mm(d.tip.peak_m)}, RMS ${mm(d.tip.rms_m)}, σ ${mm(d.tip.sigma_m)}, ${d.tip.samples} samples` : "no data";
+    $("tip-now").textContent = d.tip ? `window now: peak |x| ${mm(Math.abs(d.tip.peak_m))}, RMS ${mm(d.tip.rms_m)}, σ ${mm(d.tip.sigma_m)}, ${d.tip.samples} samples` : "no data";
     drawChart(d.tip_history);
   }
   async function refreshHub() {
