@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use clap::Args;
 
-use crate::cli::fleet::ConnectArgs;
+use super::ConnectArgs;
 use crate::fleet::simulate::stop_flag;
 use crate::web::{ServeOptions, model::Limits, serve};
 
