@@ -13,7 +13,7 @@ use clap::Args;
 use crate::formats::tip_csv::{EstimateRow, read_accel_csv, write_estimate_csv, write_truth_csv};
 use crate::kalman::{FilterKind, FilterModel, TipFilterConfig, build_from_model, estimate_record};
 use crate::model::{InputHold, Mismatch, Preset};
-use crate::sim::tip::{ExcitationKind, Hold, TipSimConfig, simulate};
+use crate::sim::tip::{ExcitationKind, Hold, TipSimConfig};
 
 mod eval;
 mod model;
@@ -34,7 +34,7 @@ pub struct SimulateTipArgs {
     #[arg(long, default_value_t = 1000.0)]
     pub rate_hz: f64,
     /// Run length, s.
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 40.0)]
     pub seconds: f64,
     /// RNG seed.
     #[arg(long, default_value_t = 1)]
@@ -121,8 +121,17 @@ impl SimulateTipArgs {
     /// Invalid parameters; the output file cannot be written.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         let config = self.config();
-        let rec = simulate(&config).context("simulating the truth")?;
+        // A bar only for long records (about 10 s and more of work: millions of samples).
+        let samples = (config.seconds * config.rate_hz).round() as u64;
+        let work = samples.saturating_mul(config.oversample.max(1) as u64);
+        let bar = crate::cli::progress::Bar::new(samples, "simulate tip", work >= 5_000_000);
+        let rec = crate::sim::tip::simulate_with(&config, &mut |done, total| {
+            bar.set(done as u64, &format!("{done} of {total} samples"));
+        })
+        .context("simulating the truth")?;
+        bar.set(samples, "writing the CSV");
         write_truth_csv(&self.out, &config, &rec)?;
+        bar.finish();
         let peak = rec.deflection_m.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         writeln!(
             out,
@@ -206,6 +215,8 @@ impl EstimateArgs {
             guard_deflection_m: self.guard_deflection_m,
             ..TipFilterConfig::default()
         };
+        crate::formats::sniff::expect_csv(&self.input, crate::formats::sniff::FileKind::TipCsv)
+            .map_err(|e| anyhow::anyhow!("--in: {e}"))?;
         let (accel, times) = read_accel_csv(&self.input)?;
         let model = FilterModel::new(&config).context("building the filter model")?;
         let mut filter = build_from_model(&config, &model).context("designing the filter")?;

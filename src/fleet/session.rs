@@ -196,7 +196,7 @@ pub fn open_client_retrying(
             Ok(s) => return Ok(Some(s)),
             Err(SessionError::Open { why, .. }) => {
                 if !warned {
-                    eprintln!(
+                    tracing::warn!(
                         "gateway: no router at {} yet ({why}); retrying",
                         e.connect.join(",")
                     );

@@ -22,7 +22,7 @@ pub struct StatusArgs {
     #[command(flatten)]
     conn: ConnectArgs,
     /// Listen this long before printing, s (health comes once a second).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration0_s, default_value_t = 1.5)]
     pub wait: f64,
     /// Print the view as JSON.
     #[arg(long)]
@@ -62,10 +62,10 @@ pub struct WatchArgs {
     #[arg(long)]
     pub plain: bool,
     /// Print the hubs this often (plain lines), s.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 2.0)]
     pub every: f64,
     /// Stop after this long, s (default: until q or Ctrl-C).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub duration: Option<f64>,
 }
 
@@ -98,7 +98,7 @@ pub struct QueryArgs {
     /// The hub, SITE/HUB.
     pub hub: String,
     /// Seconds of raw data (the gateway keeps `fleet.raw_ring_s`).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub seconds: f64,
     /// The MCAP file to write.
     #[arg(long)]
@@ -107,7 +107,7 @@ pub struct QueryArgs {
     #[arg(long, default_value_t = 0)]
     pub sensor: u32,
     /// How long to wait for the answer, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 10.0)]
     pub timeout: f64,
     #[command(flatten)]
     conn: ConnectArgs,

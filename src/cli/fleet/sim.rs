@@ -25,14 +25,14 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "sim")]
     pub site: String,
     /// Stop after this long, s (default: until Ctrl-C).
-    #[arg(long)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s)]
     pub duration: Option<f64>,
     /// Loosen a synthetic hub's bolt: HUB:BOLT:SECONDS (index, bolt id, when); yellow, red 2 s
     /// later. Repeatable.
     #[arg(long)]
     pub loosen: Vec<Loosen>,
     /// Every synthetic hub's bolt 1 toggles yellow/green this often, s (alarm load).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration0_s, default_value_t = 0.0)]
     pub flap: f64,
     /// Seed of the synthetic tip signals.
     #[arg(long, default_value_t = 1)]
@@ -64,7 +64,11 @@ impl SimulateArgs {
             dir: simulate::default_dir(),
         };
         let stop = stop_flag()?;
+        let bar = self
+            .duration
+            .map(|d| crate::cli::progress::TimedBar::new(d, "fleet simulate", d >= 10.0));
         let r = simulate::simulate(&o, &stop);
+        drop(bar);
         simulate::remove_dir(&o.dir);
         writeln!(out, "{}", serde_json::to_string(&r?)?)?;
         Ok(())
@@ -78,7 +82,7 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "1,10,100")]
     pub hubs: Vec<usize>,
     /// Measurement window per count, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, value_name = "DURATION", value_parser = crate::cli::common::parse_duration_s, default_value_t = 10.0)]
     pub seconds: f64,
     /// Print JSON rows instead of the Markdown table.
     #[arg(long)]
