@@ -22,6 +22,7 @@
 //! | [`foxglove`] | the live Foxglove view: served channels and their schemas, the SDK's WebSocket server |
 //! | [`tools`] | what the operator tools compute: echo, hz, check-source, record, replay, pub |
 //! | [`fleet`] | the wind farm on Zenoh: the hub gateway, the fleet view, synthetic hubs, raw on demand |
+//! | [`web`] | `fleet serve`: the control-room web page, its JSON API and live updates |
 //! | [`plot`] | PNG figures, drawn only from result structs |
 //! | [`cli`] | the `hubwatch` subcommands (the binary only parses and calls these) |
 //!
@@ -52,3 +53,4 @@ pub mod stream;
 pub mod supervise;
 pub mod tools;
 pub mod transport;
+pub mod web;

@@ -16,8 +16,10 @@
 //! - [`client`]: the fleet side — status, raw query to MCAP;
 //! - [`text`], [`tui`], [`watch`]: the view in words, on a terminal screen, and `fleet watch`;
 //! - [`synth`], [`simulate`]: synthetic hubs and `fleet simulate` (real sets too);
-//! - [`bench`]: `fleet bench`, the scale table.
+//! - [`bench`]: `fleet bench`, the scale table;
+//! - [`acks`]: alarm acknowledgements shared by the control-room servers (`fleet serve`).
 
+pub mod acks;
 pub mod acl;
 pub mod alarms;
 pub mod bench;

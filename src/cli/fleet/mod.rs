@@ -4,6 +4,7 @@
 //! print (`live`: status, watch, query; `sim`: simulate, bench, plot).
 
 mod live;
+mod serve;
 mod sim;
 
 use std::io::Write;
@@ -37,6 +38,8 @@ pub enum FleetCommand {
     /// The scale figure (latency and bytes/s per hub against the hub count) and the table, from
     /// the rows of `bench --json`.
     Plot(PlotArgs),
+    /// The control-room web page: farm, hub and alarms views, JSON API, live updates.
+    Serve(serve::ServeArgs),
 }
 
 /// Where the router is, and the TLS files to reach it.
@@ -191,6 +194,7 @@ impl FleetCommand {
             FleetCommand::Simulate(a) => a.run(out),
             FleetCommand::Bench(a) => a.run(out),
             FleetCommand::Plot(a) => a.run(out),
+            FleetCommand::Serve(a) => a.run(out),
         }
     }
 }
