@@ -57,6 +57,17 @@ const CLIENT_IN: [&str; 5] = [
     "liveliness_token",
 ];
 
+/// What a fleet client may send on the alarm-acknowledgement keys only (`fleet serve` publishes
+/// an operator's acknowledgement with an advanced publisher whose cache answers the late
+/// joiners' history queries): the one kind of data a client puts.
+const CLIENT_ACKS: [&str; 5] = [
+    "put",
+    "declare_queryable",
+    "reply",
+    "liveliness_token",
+    "declare_subscriber",
+];
+
 /// What a fleet client may receive: everything the hubs publish and answer.
 const CLIENT_OUT: [&str; 5] = [
     "put",
@@ -77,13 +88,15 @@ pub fn access_control(hubs: &[HubId], clients: &[String]) -> Value {
                "permission": "allow", "key_exprs": fleet}),
         json!({"id": "client-out", "messages": CLIENT_OUT, "flows": ["egress"],
                "permission": "allow", "key_exprs": fleet}),
+        json!({"id": "client-acks", "messages": CLIENT_ACKS, "flows": ["ingress"],
+               "permission": "allow", "key_exprs": keys_under(super::acks::ALL_ACKS)}),
     ];
     let mut subjects = Vec::new();
     let mut policies = Vec::new();
     if !clients.is_empty() {
         subjects.push(json!({"id": "fleet-clients", "cert_common_names": clients}));
         policies.push(
-            json!({"id": "fleet-clients", "rules": ["client-in", "client-out"],
+            json!({"id": "fleet-clients", "rules": ["client-in", "client-out", "client-acks"],
                              "subjects": ["fleet-clients"]}),
         );
     }
@@ -141,6 +154,14 @@ mod tests {
         assert!(
             !cin.contains("\"put\"") && !cin.contains("\"reply\""),
             "{cin}"
+        );
+        // ... but acknowledgements of alarms, and nothing else.
+        assert_eq!(
+            rule("client-acks")["key_exprs"],
+            json!([
+                "hubwatch/*/*/alarms/ack/**",
+                "hubwatch/*/*/alarms/ack/**/@adv/**"
+            ])
         );
         // Data reaches a hub only under its own keys.
         assert!(!rule("to-hubs")["messages"].to_string().contains("put"));

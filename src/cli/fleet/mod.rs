@@ -144,7 +144,7 @@ pub struct AclArgs {
     /// Also the N synthetic hubs of `fleet simulate` (syn-000, syn-001, …).
     #[arg(long, default_value_t = 0)]
     pub synthetic: usize,
-    /// Common names of the fleet clients' certificates (may subscribe and query, not publish).
+    /// Common names of the fleet clients' certificates (may subscribe and query; publish only alarm acknowledgements).
     #[arg(long, value_delimiter = ',', default_value = "fleet")]
     pub clients: Vec<String>,
 }
