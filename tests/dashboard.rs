@@ -9,6 +9,7 @@ use std::process::Command;
 use std::sync::Mutex;
 use std::time::Duration;
 
+use common::tmux::Tmux;
 use common::{Scratch, TestPrefix, run_hubwatch, spawn_hubwatch, test_state_home, wait_until};
 
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -34,66 +35,6 @@ after = ["sensor-sim"]
 provides = ["hubwatch/tip"]
 wait = "block"
 "#;
-
-/// A tmux server of one test, with one session running a command; killed on drop.
-struct Tmux {
-    sock: String,
-}
-
-impl Tmux {
-    fn new(sock: &str, w: u16, h: u16, cmd: &str) -> Self {
-        let t = Tmux {
-            sock: sock.to_string(),
-        };
-        let (w, h) = (w.to_string(), h.to_string());
-        // The pane stays after the command ends, so the screen after `q` can be read.
-        let script = format!("{cmd}; echo HUBWATCH-EXIT=$?; sleep 120");
-        assert!(t.run(&["new-session", "-d", "-s", "t", "-x", &w, "-y", &h, &script]));
-        t
-    }
-
-    fn run(&self, args: &[&str]) -> bool {
-        Command::new("tmux")
-            .args(["-L", &self.sock])
-            .args(args)
-            .status()
-            .is_ok_and(|s| s.success())
-    }
-
-    fn screen(&self) -> String {
-        let o = Command::new("tmux")
-            .args(["-L", &self.sock, "capture-pane", "-p", "-t", "t"])
-            .output()
-            .expect("tmux capture-pane");
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    }
-
-    /// Waits up to `limit` for the screen to satisfy `cond`; returns the last screen.
-    fn wait(&self, limit: Duration, cond: impl Fn(&str) -> bool) -> (bool, String) {
-        let mut last = String::new();
-        let ok = wait_until(limit, || {
-            last = self.screen();
-            cond(&last)
-        });
-        (ok, last)
-    }
-
-    fn keys(&self, k: &str) {
-        assert!(self.run(&["send-keys", "-t", "t", k]));
-    }
-
-    fn resize(&self, w: u16, h: u16) {
-        let (w, h) = (w.to_string(), h.to_string());
-        assert!(self.run(&["resize-window", "-t", "t", "-x", &w, "-y", &h]));
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        // Ends the session's shell and so `hubwatch up`'s terminal: it stops on SIGHUP.
-        self.run(&["kill-server"]);
-    }
-}
 
 /// The shell command running `hubwatch ARGS` under the test's prefix and state directory.
 fn shell(p: &TestPrefix, args: &[&str]) -> String {

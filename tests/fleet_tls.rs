@@ -18,11 +18,6 @@ use serde_json::Value;
 
 const LONG: Duration = Duration::from_secs(90);
 
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
-
 struct Ca {
     issuer: Issuer<'static, KeyPair>,
     pem: String,

@@ -6,69 +6,12 @@
 
 mod common;
 
-use std::process::Command;
 use std::time::Duration;
 
+use common::tmux::Tmux;
 use common::*;
 
 const LONG: Duration = Duration::from_secs(60);
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
-
-/// A tmux server of one test running one command; killed on drop.
-struct Tmux {
-    sock: String,
-}
-
-impl Tmux {
-    fn new(sock: &str, w: u16, h: u16, cmd: &str) -> Self {
-        let t = Tmux {
-            sock: sock.to_string(),
-        };
-        let (w, h) = (w.to_string(), h.to_string());
-        let script = format!("{cmd}; echo HUBWATCH-EXIT=$?; sleep 120");
-        assert!(t.run(&["new-session", "-d", "-s", "t", "-x", &w, "-y", &h, &script]));
-        t
-    }
-
-    fn run(&self, args: &[&str]) -> bool {
-        Command::new("tmux")
-            .args(["-L", &self.sock])
-            .args(args)
-            .status()
-            .is_ok_and(|s| s.success())
-    }
-
-    fn screen(&self) -> String {
-        let o = Command::new("tmux")
-            .args(["-L", &self.sock, "capture-pane", "-p", "-t", "t"])
-            .output()
-            .expect("tmux capture-pane");
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    }
-
-    fn wait(&self, limit: Duration, cond: impl Fn(&str) -> bool) -> (bool, String) {
-        let mut last = String::new();
-        let ok = wait_until(limit, || {
-            last = self.screen();
-            cond(&last)
-        });
-        (ok, last)
-    }
-
-    fn keys(&self, k: &str) {
-        assert!(self.run(&["send-keys", "-t", "t", k]));
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        self.run(&["kill-server"]);
-    }
-}
 
 fn row<'a>(screen: &'a str, hub: &str) -> Option<&'a str> {
     screen

@@ -10,9 +10,11 @@
 //! `.ci/run`); without one the tests say why and pass, unless `HUBWATCH_REQUIRE_PYTHON=1` (CI).
 
 mod launcher_support;
+mod python_support;
+use python_support::python_with;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -21,28 +23,6 @@ use launcher_support::*;
 use serde_json::Value;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-/// A Python that imports `modules`, or None (with the reason printed).
-fn python_with(modules: &str) -> Option<PathBuf> {
-    let py = std::env::var_os("HUBWATCH_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(ROOT).join(".venv/bin/python"));
-    let ok = Command::new(&py)
-        .args(["-c", &format!("import {modules}")])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        return Some(py);
-    }
-    let why = format!("no Python importing {modules} at {}", py.display());
-    if std::env::var("HUBWATCH_REQUIRE_PYTHON").is_ok_and(|v| v == "1") {
-        panic!("{why}");
-    }
-    eprintln!("SKIPPED: {why}");
-    None
-}
 
 const MODULES: &str = "websockets, mcap, mcap_ros2";
 

@@ -5,6 +5,7 @@
 //! one they print why and pass, unless `HUBWATCH_REQUIRE_PYTHON=1` (set in CI), where they fail.
 
 mod common;
+mod python_support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -23,33 +24,11 @@ use serde_json::Value;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// A Python that imports iceoryx2 0.10.0, or None (with the reason printed).
 fn python() -> Option<PathBuf> {
-    let candidate = std::env::var_os("HUBWATCH_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(ROOT).join(".venv/bin/python"));
-    let ok = Command::new(&candidate)
-        .args([
-            "-c",
-            "import importlib.metadata as m, iceoryx2; assert m.version('iceoryx2') == '0.10.0'",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        return Some(candidate);
-    }
-    let why = format!(
-        "no Python with iceoryx2==0.10.0 at {} (set HUBWATCH_PYTHON or run \
-         `python3 -m venv .venv && .venv/bin/pip install iceoryx2==0.10.0`)",
-        candidate.display()
-    );
-    if std::env::var("HUBWATCH_REQUIRE_PYTHON").is_ok_and(|v| v == "1") {
-        panic!("{why}");
-    }
-    eprintln!("SKIPPED: {why}");
-    None
+    python_support::python_passing(
+        "import importlib.metadata as m, iceoryx2; assert m.version('iceoryx2') == '0.10.0'",
+        "iceoryx2==0.10.0",
+    )
 }
 
 fn example(name: &str) -> PathBuf {

@@ -8,9 +8,11 @@
 //! `HUBWATCH_REQUIRE_PYTHON=1` (CI).
 
 mod common;
+mod python_support;
+use python_support::python_with;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -19,28 +21,6 @@ use hubwatch::transport::{create_node, service_exists};
 use serde_json::Value;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-/// A Python that imports `modules`, or None (with the reason printed).
-fn python_with(modules: &str) -> Option<PathBuf> {
-    let py = std::env::var_os("HUBWATCH_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(ROOT).join(".venv/bin/python"));
-    let ok = Command::new(&py)
-        .args(["-c", &format!("import {modules}")])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        return Some(py);
-    }
-    let why = format!("no Python importing {modules} at {}", py.display());
-    if std::env::var("HUBWATCH_REQUIRE_PYTHON").is_ok_and(|v| v == "1") {
-        panic!("{why}");
-    }
-    eprintln!("SKIPPED: {why}");
-    None
-}
 
 fn realtime_ns() -> u64 {
     SystemTime::now()

@@ -3,15 +3,14 @@
 //! counters move, and after it stops (`--metrics-linger`) they equal `--summary-json`.
 
 mod common;
+mod python_support;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
-use common::{Scratch, TestPrefix, spawn_hubwatch, wait_until};
+use common::{Scratch, TestPrefix, free_port, spawn_hubwatch, wait_until};
 use serde_json::Value;
-
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// Fetches the URL and parses it with prometheus_client's OpenMetrics parser; prints
 /// `[[name, labels, value], …]` as JSON.
@@ -23,29 +22,8 @@ out = [[s.name, s.labels, s.value] for f in text_string_to_metric_families(text)
 print(json.dumps(out))
 "#;
 
-/// A Python with prometheus_client, or None (with the reason printed).
 fn python() -> Option<PathBuf> {
-    let py = std::env::var_os("HUBWATCH_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(ROOT).join(".venv/bin/python"));
-    let ok = Command::new(&py)
-        .args(["-c", "import prometheus_client.openmetrics.parser"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if ok {
-        return Some(py);
-    }
-    let why = format!(
-        "no Python with prometheus_client at {} (`.venv/bin/pip install prometheus-client`)",
-        py.display()
-    );
-    if std::env::var("HUBWATCH_REQUIRE_PYTHON").is_ok_and(|v| v == "1") {
-        panic!("{why}");
-    }
-    eprintln!("SKIPPED: {why}");
-    None
+    python_support::python_with("prometheus_client.openmetrics.parser")
 }
 
 /// The parsed samples, or None when the scrape failed.
@@ -62,11 +40,6 @@ fn sample(s: &[(String, Value, f64)], name: &str, label: (&str, &str)) -> Option
     s.iter()
         .find(|(n, l, _)| n == name && l[label.0] == label.1)
         .map(|(_, _, v)| *v)
-}
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
 }
 
 const SCENARIO: &str = r#"

@@ -3,6 +3,8 @@
 //! directories, and waiting for an event with a deadline (never a bare sleep).
 #![allow(dead_code)]
 
+pub mod tmux;
+
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -266,4 +268,10 @@ pub fn sleeps_in_epoll(pid: i32) -> bool {
         .next()
         .and_then(|r| r.split_whitespace().next());
     (wchan.is_empty() || wchan == "0") && state == Some("S")
+}
+
+/// A TCP port on 127.0.0.1 that was free a moment ago (for a server the test starts).
+pub fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    l.local_addr().unwrap().port()
 }
