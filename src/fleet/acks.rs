@@ -33,12 +33,27 @@ pub struct Ack {
 /// The longest operator name kept, bytes.
 pub const MAX_BY: usize = 64;
 
+/// The largest acknowledgement payload read, bytes (one is ~100 bytes of JSON).
+pub const MAX_PAYLOAD: usize = 1024;
+
+/// The most acknowledgements a book keeps; past it the one of the oldest gateway run (smallest
+/// `run_ns`, then `seq`) is dropped first. The page's alarm log holds far fewer alarms.
+pub const MAX_ACKS: usize = 20_000;
+
 /// Why an acknowledgement was not used.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum AckError {
     /// The key is not `hubwatch/<site>/<hub>/alarms/ack`.
     #[error("{0}: not an acknowledgement key (hubwatch/<site>/<hub>/alarms/ack)")]
     Key(String),
+    /// The payload is longer than [`MAX_PAYLOAD`].
+    #[error("{key}: acknowledgement payload of {len} bytes (at most {MAX_PAYLOAD})")]
+    TooLong {
+        /// The key.
+        key: String,
+        /// Its length.
+        len: usize,
+    },
     /// The payload is not the JSON of an [`Ack`].
     #[error("{key}: acknowledgement payload: {why}")]
     Payload {
@@ -70,6 +85,12 @@ impl Ack {
     /// A key outside the acknowledgement space, or a payload that is not an [`Ack`].
     pub fn decode(key: &str, payload: &[u8]) -> Result<(HubId, Ack), AckError> {
         let id = hub_of(key).ok_or_else(|| AckError::Key(key.to_string()))?;
+        if payload.len() > MAX_PAYLOAD {
+            return Err(AckError::TooLong {
+                key: key.to_string(),
+                len: payload.len(),
+            });
+        }
         let mut a: Ack = serde_json::from_slice(payload).map_err(|e| AckError::Payload {
             key: key.to_string(),
             why: e.to_string(),
@@ -104,6 +125,16 @@ impl AckBook {
         if self.acks.contains_key(&k) {
             return false;
         }
+        if self.acks.len() >= MAX_ACKS {
+            let oldest = self
+                .acks
+                .keys()
+                .min_by_key(|(_, run, seq)| (*run, *seq))
+                .cloned();
+            if let Some(o) = oldest {
+                self.acks.remove(&o);
+            }
+        }
         self.acks.insert(k, a);
         true
     }
@@ -127,6 +158,53 @@ impl AckBook {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Any bytes on an acknowledgement key: decoded or refused with the key named, never a
+        /// panic, and a kept operator name is at most MAX_BY bytes without control characters.
+        #[test]
+        fn any_payload_decodes_or_is_refused_by_key(payload in proptest::collection::vec(any::<u8>(), 0..1500),
+                                                     by in ".{0,200}") {
+            let key = "hubwatch/s/h/alarms/ack";
+            match Ack::decode(key, &payload) {
+                Ok((id, a)) => {
+                    prop_assert_eq!(id, HubId::new("s", "h"));
+                    prop_assert!(a.by.len() <= MAX_BY);
+                }
+                Err(e) => prop_assert!(e.to_string().starts_with(key)),
+            }
+            let json = serde_json::json!({"run_ns": 1, "seq": 2, "by": by, "unix_ms": 3}).to_string();
+            if json.len() <= MAX_PAYLOAD {
+                let (_, a) = Ack::decode(key, json.as_bytes()).unwrap();
+                prop_assert!(a.by.len() <= MAX_BY && !a.by.chars().any(char::is_control));
+            }
+        }
+    }
+
+    #[test]
+    fn the_book_is_bounded_and_drops_the_oldest_run_first() {
+        let id = HubId::new("s", "h");
+        let mut book = AckBook::default();
+        let ack = |run_ns, seq| Ack {
+            run_ns,
+            seq,
+            by: "op".into(),
+            unix_ms: 0,
+        };
+        for seq in 0..MAX_ACKS as u64 {
+            assert!(book.insert(&id, ack(10, seq)));
+        }
+        assert!(book.insert(&id, ack(5, 0)));
+        assert_eq!(book.len(), MAX_ACKS);
+        // The newest insert is kept; the smallest (run, seq) before it went.
+        assert!(book.insert(&id, ack(11, 0)));
+        assert_eq!(book.len(), MAX_ACKS);
+        assert!(book.get("s/h", 11, 0).is_some());
+        assert!(book.get("s/h", 5, 0).is_none());
+        assert!(book.get("s/h", 10, 0).is_none());
+        assert!(book.get("s/h", 10, 1).is_some());
+    }
 
     #[test]
     fn acks_round_trip_and_the_first_wins() {
