@@ -3,7 +3,10 @@
 //! without observers, then with `hubwatch record` (the inputs, as its default records) and
 //! `hubwatch foxglove` with a viewer subscribed to every channel ([`super::viewer`]), then
 //! without again, all in one run; the two "without" phases are merged so a drift of the
-//! machine's load shows as noise in both columns, not as a cost. `hubwatch bench --observers`.
+//! machine's load shows as noise in both columns, not as a cost. Two layouts, each measured
+//! this way: the default one (nothing pinned) and the hot path pinned (`sensor-sim` and
+//! `estimator` with `cpu = "last"`, so the launcher, the classifier, the tools and this bench's
+//! own threads keep off that CPU: `supervise::placement`). `hubwatch bench --observers`.
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
@@ -21,9 +24,57 @@ use crate::latency::{LatencyHistogram, Percentiles, now_ns};
 use crate::transport::run::Wake;
 use crate::transport::{Activity, Inputs, IoxNode, Subscriber, WaitMode, run_loop};
 
+/// Where the set's processes run during a case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Layout {
+    /// The embedded configuration: nothing pinned.
+    Default,
+    /// `sensor-sim` and `estimator` pinned to the last CPU; everything else off it.
+    PinnedHotPath,
+}
+
+impl Layout {
+    /// Both, in the order they run.
+    pub const ALL: [Layout; 2] = [Layout::Default, Layout::PinnedHotPath];
+
+    fn describe(self) -> &'static str {
+        match self {
+            Layout::Default => "default layout (nothing pinned)",
+            Layout::PinnedHotPath => {
+                "hot path pinned (sensor-sim + estimator cpu = \"last\", the rest off it)"
+            }
+        }
+    }
+
+    /// The set's configuration file for this layout.
+    fn config(self, prefix: &str, rate_hz: f64) -> anyhow::Result<String> {
+        let mut cfg: crate::config::Config = toml::from_str(crate::config::DEFAULT_TOML)?;
+        cfg.global.prefix = prefix.to_string();
+        cfg.stream.accel_rate_hz = rate_hz;
+        for p in cfg.process.values_mut() {
+            p.cpu = None;
+        }
+        if self == Layout::PinnedHotPath {
+            for name in ["sensor-sim", "estimator"] {
+                let p = cfg
+                    .process
+                    .get_mut(name)
+                    .with_context(|| format!("the default configuration has no process {name}"))?;
+                p.cpu = Some(crate::config::CpuChoice::Last);
+            }
+        }
+        Ok(cfg.to_toml()?)
+    }
+}
+
 /// What the observer case measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct ObserversResult {
+    /// Where the processes ran.
+    pub layout: Layout,
+    /// CPUs this bench's threads, the tools and the unpinned processes ran on (empty: any).
+    pub observer_cpus: Vec<usize>,
     /// Stream rate, Hz.
     pub rate_hz: f64,
     /// Seconds of each phase (the "without" column has two).
@@ -171,21 +222,45 @@ fn bridge_port(err: Option<std::process::ChildStderr>) -> anyhow::Result<u16> {
         .context("the bridge did not say where it listens")
 }
 
-/// The observer case at `rate_hz`, each phase `secs` long.
+/// The observer case at `rate_hz` in every [`Layout`], each phase `secs` long.
 ///
 /// # Errors
 /// A set, recorder, bridge or viewer that cannot start.
-pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<ObserversResult> {
+pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<Vec<ObserversResult>> {
+    Layout::ALL
+        .iter()
+        .map(|&l| {
+            let hubwatch = hubwatch.to_path_buf();
+            // On a thread of its own: its affinity (and its children's) is the layout's.
+            std::thread::spawn(move || run_layout(l, rate_hz, secs, &hubwatch))
+                .join()
+                .map_err(|_| anyhow::anyhow!("the observer case panicked"))?
+        })
+        .collect()
+}
+
+/// One layout: the set, three phases, the tools.
+fn run_layout(
+    layout: Layout,
+    rate_hz: f64,
+    secs: f64,
+    hubwatch: &Path,
+) -> anyhow::Result<ObserversResult> {
     let prefix = unique_prefix();
     let dir = tempfile::Builder::new()
         .prefix("hubwatch-observers")
         .tempdir()?;
     let cfg_path = dir.path().join("set.toml");
     let json_path = dir.path().join("summary.json");
-    std::fs::write(
-        &cfg_path,
-        format!("[global]\nprefix = \"{prefix}\"\n\n[stream]\naccel_rate_hz = {rate_hz:.1}\n"),
-    )?;
+    let text = layout.config(&prefix, rate_hz)?;
+    std::fs::write(&cfg_path, &text)?;
+    // This thread (the measuring subscriber, the viewer, the tools it starts) is an observer.
+    let n = crate::config::host_cpu_count();
+    let cfg: crate::config::Config = toml::from_str(&text)?;
+    let observer_cpus = cfg.unpinned_cpus(n).unwrap_or_default();
+    if let Some(set) = crate::supervise::placement::mask(&observer_cpus) {
+        crate::supervise::placement::apply(0, &set)?;
+    }
     let result = (|| {
         let mut set = start_set(hubwatch, &cfg_path, &json_path, 4.0 * secs + 30.0)?;
         let node = crate::transport::create_node(&prefix, "bench_observers")?;
@@ -205,8 +280,11 @@ pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<Observers
         let d = format!("{:.1}", secs + 4.0);
         let mcap = dir.path().join("observed.mcap");
         let mcap = mcap.to_string_lossy();
+        let cfg_arg = cfg_path.to_string_lossy();
         let rec_args = [
             "record",
+            "--config",
+            &cfg_arg,
             "--force",
             "--json",
             "--duration",
@@ -219,6 +297,8 @@ pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<Observers
         let (rec, _) = Tool::start(hubwatch, &prefix, &rec_args, Stdio::from(rec_err))?;
         let fox_args = [
             "foxglove",
+            "--config",
+            &cfg_arg,
             "--listen",
             "127.0.0.1:0",
             "--json",
@@ -243,6 +323,8 @@ pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<Observers
         set.finish_ref(Duration::from_secs(10));
         let (w, o) = (with.percentiles(), without.percentiles());
         Ok(ObserversResult {
+            layout,
+            observer_cpus: observer_cpus.clone(),
             rate_hz,
             phase_s: secs,
             p99_ratio: w.p99_ns as f64 / o.p99_ns.max(1) as f64,
@@ -259,8 +341,13 @@ pub fn run(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<Observers
     result
 }
 
-/// The case as text lines: both columns, the ratio against its target, what the observers did.
-pub fn render(r: &ObserversResult) -> String {
+/// Every layout's case as text lines.
+pub fn render(rs: &[ObserversResult]) -> String {
+    rs.iter().map(render_one).collect()
+}
+
+/// One case as text lines: both columns, the ratio against its target, what the observers did.
+fn render_one(r: &ObserversResult) -> String {
     use crate::latency::hist::fmt_ns;
     let row = |name: &str, p: &Percentiles| {
         format!(
@@ -280,8 +367,10 @@ pub fn render(r: &ObserversResult) -> String {
     let rec = &r.recorder;
     let fox = &r.bridge;
     let mut s = format!(
-        "observers at {} Hz, {} s per phase: estimator acquisition → estimate\n",
-        r.rate_hz, r.phase_s
+        "observers at {} Hz, {} s per phase, {}: estimator acquisition → estimate\n",
+        r.rate_hz,
+        r.phase_s,
+        r.layout.describe()
     );
     s += &row("without (before + after)", &r.without);
     s += &row("with record + foxglove + viewer", &r.with);

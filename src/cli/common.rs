@@ -90,10 +90,17 @@ pub(crate) fn attach_retry(
     }
 }
 
-/// A tool node named after the tool and this pid.
+/// A tool node named after the tool and this pid, on the set's unpinned CPUs.
 pub(crate) fn tool_node(cfg: &Config, tool: &str) -> anyhow::Result<transport::IoxNode> {
-    let name = format!("{tool}-{}", std::process::id());
-    Ok(create_node(&cfg.global.prefix, &name)?)
+    observer_node(cfg, &format!("{tool}-{}", std::process::id()))
+}
+
+/// The node of a tool that watches the set (`record`, `foxglove`, `echo`, …): it first moves
+/// the process off the CPUs the set pins processes to (`supervise::placement`), so attaching
+/// it never takes a pinned process's core.
+pub(crate) fn observer_node(cfg: &Config, name: &str) -> anyhow::Result<transport::IoxNode> {
+    crate::supervise::placement::stay_off_pinned(cfg)?;
+    Ok(create_node(&cfg.global.prefix, name)?)
 }
 
 /// Tools block on their input: they must not take a core from the set.

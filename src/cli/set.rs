@@ -121,6 +121,7 @@ impl StatusArgs {
     /// No set runs with this prefix, or transport failures.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         let cfg = self.set.load()?;
+        supervise::placement::stay_off_pinned(&cfg)?;
         supervise::status::run(&cfg, self.seconds, out)
     }
 }
@@ -171,6 +172,7 @@ impl TopArgs {
     /// No set runs with this prefix; no usable terminal; transport failures.
     pub fn run(&self, out: &mut dyn Write) -> anyhow::Result<()> {
         let cfg = self.set.load()?;
+        supervise::placement::stay_off_pinned(&cfg)?;
         if self.once.is_none() && !std::io::stdout().is_terminal() {
             anyhow::bail!("hubwatch top needs a terminal; use --once COLSxROWS for one text frame");
         }

@@ -14,6 +14,7 @@
 //!   it; `config check` and `up` build every part once before anything starts).
 
 pub mod build;
+pub mod cpus;
 pub mod fleet;
 pub mod foxglove;
 pub mod locate;
@@ -21,6 +22,7 @@ pub mod overlay;
 pub mod schema;
 pub mod validate;
 
+pub use cpus::{CpuChoice, host_cpu_count};
 pub use fleet::FleetConfig;
 pub use foxglove::FoxgloveConfig;
 pub use schema::{

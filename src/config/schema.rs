@@ -230,9 +230,11 @@ pub struct ProcessConfig {
     /// How the process waits for input (passed as `HUBWATCH_WAIT`).
     #[serde(default = "block")]
     pub wait: WaitMode,
-    /// Pin the process to this CPU (optional).
-    #[serde(default)]
-    pub cpu: Option<usize>,
+    /// Pin the process to this CPU (optional): a number or `"last"`. A CPU a process is pinned
+    /// to is kept free of the set's other processes and of the tools attached to it
+    /// ([`super::cpus`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu: Option<super::CpuChoice>,
     /// When to restart it.
     #[serde(default = "on_failure")]
     pub restart: RestartPolicy,

@@ -25,14 +25,6 @@ fn invalid(key: impl Into<String>, why: impl Into<String>) -> ConfigError {
     }
 }
 
-/// CPUs a process may be pinned to: those the host has, never more than a `cpu_set_t` holds.
-fn cpu_count() -> usize {
-    // SAFETY: sysconf reads a system value and has no preconditions.
-    let conf = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) };
-    let setsize = libc::CPU_SETSIZE as usize;
-    usize::try_from(conf).map_or(1, |n| n.clamp(1, setsize))
-}
-
 /// Largest torque anywhere in the scenario, ft·lbf (the paper's washers go to 25).
 const MAX_TORQUE_FTLB: f64 = 200.0;
 /// Longest simulated run, s (a year).
@@ -285,8 +277,8 @@ impl Config {
                     "names the process itself",
                 ));
             }
-            if let Some(cpu) = pc.cpu {
-                let n = cpu_count();
+            if let Some(super::CpuChoice::Index(cpu)) = pc.cpu {
+                let n = super::host_cpu_count();
                 if cpu >= n {
                     return Err(invalid(
                         format!("process.{name}.cpu"),

@@ -67,6 +67,8 @@ pub struct Supervised {
     pub started_ns: u64,
     /// The last exit, for the summary.
     pub last_exit: Option<ExitStatus>,
+    /// The CPUs it runs on (`supervise::placement`); empty: any.
+    pub cpus: Vec<usize>,
 }
 
 /// Resolves a bare program name beside the running executable first, then on `PATH`.
@@ -109,6 +111,7 @@ impl Supervised {
             crashes: VecDeque::new(),
             started_ns: 0,
             last_exit: None,
+            cpus: Vec::new(),
         }
     }
 
@@ -139,9 +142,9 @@ impl Supervised {
         for v in super::systemd::ENV_VARS {
             cmd.env_remove(v);
         }
-        let cpu = self.cfg.cpu;
+        let cpus = super::placement::mask(&self.cpus);
         // SAFETY: between fork and exec only async-signal-safe calls are allowed; prctl and
-        // sched_setaffinity on a stack-local cpu_set_t are plain syscalls.
+        // sched_setaffinity on a cpu_set_t copied into the closure are plain syscalls.
         unsafe {
             cmd.pre_exec(move || {
                 // If the launcher dies (even by SIGKILL), its children get SIGTERM and stop
@@ -149,13 +152,8 @@ impl Supervised {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
                 }
-                if let Some(cpu) = cpu {
-                    let mut set: libc::cpu_set_t = std::mem::zeroed();
-                    libc::CPU_SET(cpu, &mut set);
-                    if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0
-                    {
-                        return Err(std::io::Error::last_os_error());
-                    }
+                if let Some(set) = cpus.as_ref() {
+                    super::placement::apply(0, set)?;
                 }
                 Ok(())
             });

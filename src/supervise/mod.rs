@@ -20,6 +20,7 @@ pub mod live;
 pub mod logdir;
 pub mod logs;
 pub mod monitor;
+pub mod placement;
 pub mod runtime;
 pub mod signals;
 pub mod status;
@@ -143,8 +144,15 @@ pub fn up_with(
     let mut procs: Vec<Supervised> = order
         .iter()
         .filter(|n| !opts.without.iter().any(|w| w == *n))
-        .map(|n| Supervised::new(n, cfg.process[*n].clone()))
+        .map(|n| {
+            let pc = &cfg.process[*n];
+            let mut p = Supervised::new(n, pc.clone());
+            p.cpus = placement::cpus_for(cfg, pc, crate::config::host_cpu_count());
+            p
+        })
         .collect();
+    // The launcher itself (its view, monitor and accuracy scorer) keeps off pinned CPUs too.
+    placement::stay_off_pinned(cfg)?;
     let mut sd = Systemd::from_env();
     let mut io = Io {
         live,

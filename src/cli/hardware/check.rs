@@ -10,7 +10,6 @@ use clap::Args;
 use crate::cli::common::SetArgs;
 use crate::contract::ServiceKind;
 use crate::tools::conformance::{Expect, check_source};
-use crate::transport::create_node;
 
 /// `hubwatch check-source`
 #[derive(Debug, Args)]
@@ -60,7 +59,7 @@ impl CheckSourceArgs {
             max_jitter_us: self.max_jitter_us.unwrap_or(1e6 / rate_hz.max(1e-9)),
             max_accel_mps2: self.max_accel_mps2,
         };
-        let node = create_node(&cfg.global.prefix, &format!("check-{}", std::process::id()))?;
+        let node = crate::cli::common::tool_node(&cfg, "check")?;
         let qos = kind.qos(cfg.stream.accel_rate_hz, cfg.stream.buffer_s);
         if !self.json {
             writeln!(

@@ -11,7 +11,6 @@ use crate::config::foxglove::{FOXGLOVE_PROCESS, split_listen};
 use crate::formats::launch::env;
 use crate::latency::now_ns;
 use crate::tools::foxglove::{Bridge, BridgeOptions};
-use crate::transport::create_node;
 
 /// `hubwatch foxglove`
 #[derive(Debug, Args)]
@@ -62,7 +61,7 @@ impl FoxgloveArgs {
             duration_s: self.duration,
             restarts: self.restarts,
         };
-        let node = create_node(&cfg.global.prefix, &self.name)?;
+        let node = crate::cli::common::observer_node(&cfg, &self.name)?;
         let bridge = Bridge::start(&node, &cfg, &opts)?;
         let shown = if opts.host.contains(':') {
             format!("[{}]", opts.host)

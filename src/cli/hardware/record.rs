@@ -12,7 +12,6 @@ use crate::contract::service;
 use crate::formats::mcap::Encoding;
 use crate::latency::now_ns;
 use crate::tools::record::{RecordOptions, Recorder};
-use crate::transport::create_node;
 
 /// `hubwatch record`
 #[derive(Debug, Args)]
@@ -55,10 +54,8 @@ impl RecordArgs {
         } else {
             self.services.clone()
         };
-        let node = create_node(
-            &cfg.global.prefix,
-            &format!("record-{}", std::process::id()),
-        )?;
+        let node =
+            crate::cli::common::observer_node(&cfg, &format!("record-{}", std::process::id()))?;
         let opts = RecordOptions {
             force: self.force,
             encoding: if self.raw_le {
