@@ -698,3 +698,99 @@ fn the_summary_names_the_tip_accuracy_filter_truth_band_and_scale() {
     drop(s);
     assert!(p.leftovers().is_empty(), "{:?}", p.leftovers());
 }
+
+/// The CPUs in `/proc/<pid>/task/<tid>/status` `Cpus_allowed_list` (e.g. `0-2,5`) of every
+/// thread of `pid`.
+fn allowed_cpus(pid: i32) -> Vec<Vec<usize>> {
+    let parse = |list: &str| -> Vec<usize> {
+        list.split(',')
+            .filter(|r| !r.is_empty())
+            .flat_map(|r| {
+                let (a, b) = r.split_once('-').unwrap_or((r, r));
+                let (a, b): (usize, usize) = (a.trim().parse().unwrap(), b.trim().parse().unwrap());
+                a..=b
+            })
+            .collect()
+    };
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).unwrap();
+    tasks
+        .filter_map(Result::ok)
+        .filter_map(|t| std::fs::read_to_string(t.path().join("status")).ok())
+        .filter_map(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+                .map(|l| parse(l.trim()))
+        })
+        .collect()
+}
+
+#[test]
+fn a_pinned_cpu_is_left_to_the_pinned_process_by_the_set_and_its_tools() {
+    let _g = serial();
+    let n = hubwatch::config::host_cpu_count();
+    let all: Vec<usize> = (0..n).collect();
+    let mine = allowed_cpus(std::process::id() as i32);
+    if n < 2 || mine.iter().any(|c| *c != all) {
+        eprintln!("skipped: {n} CPU(s), or this test already runs restricted ({mine:?})");
+        return;
+    }
+    let p = TestPrefix::new();
+    let s = scratch(
+        &p,
+        "[process.estimator]\ncommand = \"hubwatch-estimator\"\nafter = [\"sensor-sim\"]\nprovides = [\"hubwatch/tip\"]\nwait = \"block\"\ncpu = \"last\"\n",
+    );
+    let mut set = Some(up(&p, &s, &["--duration", "60"]));
+    let (node, mut mon) = watcher(&p);
+    let pid = |m: &Option<Monitor>, name: &str| {
+        m.as_ref()
+            .and_then(|m| m.procs.get(name))
+            .map(|v| v.last.pid as i32)
+    };
+    ensure(
+        &mut set,
+        wait_until(Duration::from_secs(20), || {
+            attach(&node, &mut mon)
+                && ["estimator", "sensor-sim", "classifier"]
+                    .iter()
+                    .all(|n| pid(&mon, n).is_some())
+        }),
+        "the set never reported all three processes",
+    );
+    let last = vec![n - 1];
+    let rest: Vec<usize> = (0..n - 1).collect();
+    let est = allowed_cpus(pid(&mon, "estimator").unwrap());
+    let sim = allowed_cpus(pid(&mon, "sensor-sim").unwrap());
+    let cls = allowed_cpus(pid(&mon, "classifier").unwrap());
+    let launcher = allowed_cpus(set.as_ref().unwrap().pid());
+    // A tool attached to the set reads the same configuration and keeps off the CPU too.
+    let cfg = s.path("cfg.toml");
+    let echo_args = ["echo", "--config", cfg.to_str().unwrap(), "hubwatch/tip"];
+    let echo = spawn_hubwatch("echo", &p.prefix, &echo_args);
+    let mut echo_cpus = Vec::new();
+    wait_until(Duration::from_secs(20), || {
+        echo_cpus = allowed_cpus(echo.pid());
+        !echo_cpus.is_empty() && echo_cpus.iter().all(|c| *c == rest)
+    });
+    drop(echo);
+    drop(mon);
+    drop(node);
+    set.take().unwrap().signal(libc::SIGINT);
+    assert!(
+        est.iter().all(|c| *c == last),
+        "estimator on {est:?}, not {last:?}"
+    );
+    for (what, got) in [
+        ("sensor-sim", &sim),
+        ("classifier", &cls),
+        ("launcher", &launcher),
+    ] {
+        assert!(
+            !got.is_empty() && got.iter().all(|c| *c == rest),
+            "{what} on {got:?}, not {rest:?}"
+        );
+    }
+    assert!(
+        echo_cpus.iter().all(|c| *c == rest),
+        "echo on {echo_cpus:?}, not {rest:?}"
+    );
+}
