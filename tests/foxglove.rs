@@ -307,3 +307,42 @@ fn the_bridge_runs_as_the_sets_optional_process_with_a_heartbeat() {
         "the heartbeat counts what it sent: {fox}"
     );
 }
+
+#[test]
+fn a_port_in_use_does_not_stop_the_set_and_the_bridge_serves_once_it_is_free() {
+    let _one = serial();
+    let p = TestPrefix::new();
+    let s = Scratch::new();
+    // Somebody else holds the port when the set starts.
+    let holder = std::net::TcpListener::bind("127.0.0.1:0").expect("a free port");
+    let port = holder.local_addr().expect("its address").port();
+    let cfg = format!("{LIGHT}\n[foxglove]\nenabled = true\nlisten = \"127.0.0.1:{port}\"\n");
+    let (mut set, sum) = up_on(&p, &s, &cfg, &["--duration", "120"]);
+    assert!(
+        wait_until(EVENT, || set.stderr().contains("trying again every 5 s")),
+        "the bridge did not say its port is taken:\n{}",
+        set.dump()
+    );
+    drop(holder);
+    let mut served = None;
+    assert!(
+        wait_until(EVENT, || {
+            served = port_in(&set.stderr());
+            served.is_some()
+        }),
+        "the bridge did not bind the freed port:\n{}",
+        set.dump()
+    );
+    assert_eq!(served, Some(port));
+    assert!(
+        std::net::TcpStream::connect(("127.0.0.1", port)).is_ok(),
+        "nothing listens on {port}"
+    );
+    set.signal(libc::SIGINT);
+    let status = set.wait(EVENT);
+    assert!(status.is_some_and(|s| s.success()), "{}", set.dump());
+    let summary = summary(&sum);
+    let fox = proc(&summary, "foxglove");
+    assert_eq!(fox["restarts"], 0, "the port in use cost restarts: {fox}");
+    assert_eq!(proc(&summary, "estimator")["restarts"], 0);
+}

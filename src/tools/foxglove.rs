@@ -14,7 +14,7 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::contract::{Role, ServiceKind};
 use crate::formats::cdr;
-use crate::foxglove::{BridgeTopic, Decimator, LiveServer, TopicCounts, topics};
+use crate::foxglove::{BridgeTopic, Decimator, LiveServer, ServerError, TopicCounts, topics};
 use crate::latency::heartbeat::HEARTBEAT_PERIOD;
 use crate::latency::{Heartbeat, now_ns};
 use crate::stream::{StreamSet, TrackerConfig};
@@ -46,7 +46,14 @@ pub struct BridgeOptions {
     pub duration_s: Option<f64>,
     /// Restarts so far (from the launcher).
     pub restarts: u64,
+    /// When the address cannot be bound (a port in use), keep running, say so, and try again
+    /// every [`BIND_RETRY_NS`] instead of failing: how the set's process `foxglove` runs, so an
+    /// optional live view never uses up its restart budget and stops the set.
+    pub wait_for_address: bool,
 }
+
+/// How often a bridge that could not bind its address tries again, ns.
+pub const BIND_RETRY_NS: u64 = 5_000_000_000;
 
 /// One service's line in the report.
 #[derive(Debug, Clone, Serialize)]
@@ -67,10 +74,53 @@ pub struct BridgeReport {
     pub clients: u64,
     /// Channel subscriptions they made.
     pub subscriptions: u64,
+    /// Times the address could not be bound (with `wait_for_address`; 0 when it bound at once).
+    pub failed_binds: u64,
     /// Per service.
     pub topics: Vec<TopicReport>,
     /// All services together.
     pub total: TopicCounts,
+}
+
+/// Where the server listens, and binding it (again, while the address is taken).
+struct Listen {
+    name: String,
+    prefix: String,
+    host: String,
+    port: u16,
+    backlog: usize,
+    topics: Vec<BridgeTopic>,
+    wait: bool,
+    retry_at_ns: u64,
+    failed_binds: u64,
+}
+
+impl Listen {
+    /// Binds the server; a bind failure is an error, or with `wait` a warning and `None`.
+    fn try_bind(&mut self, now: u64) -> Result<Option<LiveServer>, ToolError> {
+        match LiveServer::start(
+            &self.name,
+            &self.host,
+            self.port,
+            &self.topics,
+            self.backlog,
+        ) {
+            Ok(s) => Ok(Some(s)),
+            Err(e @ ServerError::Bind { .. }) if self.wait => {
+                if self.failed_binds == 0 {
+                    eprintln!(
+                        "{}: {e}; trying again every {} s (the set runs on without the live view)",
+                        self.name,
+                        BIND_RETRY_NS / 1_000_000_000
+                    );
+                }
+                self.failed_binds += 1;
+                self.retry_at_ns = now + BIND_RETRY_NS;
+                Ok(None)
+            }
+            Err(e) => Err(ToolError::Input(e.to_string())),
+        }
+    }
 }
 
 struct Tap {
@@ -145,7 +195,8 @@ fn realtime_offset_ns() -> i128 {
 
 /// The bridge between a running set and its Foxglove clients.
 pub struct Bridge {
-    server: LiveServer,
+    server: Option<LiveServer>,
+    listen: Listen,
     taps: Vec<Tap>,
     hb: Heartbeat,
     offset_ns: i128,
@@ -159,8 +210,18 @@ impl Bridge {
     /// The address cannot be bound, or the heartbeat cannot be published.
     pub fn start(node: &IoxNode, cfg: &Config, o: &BridgeOptions) -> Result<Self, ToolError> {
         let list = topics(cfg.stream.sensor_id, o.accel_decimate);
-        let server = LiveServer::start(&o.name, &o.host, o.port, &list, o.client_backlog)
-            .map_err(|e| ToolError::Input(e.to_string()))?;
+        let mut listen = Listen {
+            name: o.name.clone(),
+            prefix: cfg.global.prefix.clone(),
+            host: o.host.clone(),
+            port: o.port,
+            backlog: o.client_backlog,
+            topics: list.clone(),
+            wait: o.wait_for_address,
+            retry_at_ns: 0,
+            failed_binds: 0,
+        };
+        let server = listen.try_bind(now_ns())?;
         let taps = list
             .into_iter()
             .map(|topic| Tap {
@@ -177,6 +238,7 @@ impl Bridge {
         hb.publish()?;
         Ok(Bridge {
             server,
+            listen,
             taps,
             hb,
             offset_ns: realtime_offset_ns(),
@@ -185,9 +247,38 @@ impl Bridge {
         })
     }
 
-    /// The port the server listens on.
-    pub fn port(&self) -> u16 {
-        self.server.port()
+    /// The port the server listens on (`None` while its address cannot be bound).
+    pub fn port(&self) -> Option<u16> {
+        self.server.as_ref().map(LiveServer::port)
+    }
+
+    /// The line that says where the bridge listens (or why it does not yet).
+    pub fn serving_line(&self) -> String {
+        let l = &self.listen;
+        let host = if l.host.contains(':') {
+            format!("[{}]", l.host)
+        } else {
+            l.host.clone()
+        };
+        match self.port() {
+            Some(port) => format!(
+                "{}: serving prefix {} on ws://{host}:{port} (Foxglove: Open connection → \
+                 Foxglove WebSocket; layout docs/foxglove-layout.json); acceleration 1 in {}",
+                l.name,
+                l.prefix,
+                l.topics
+                    .iter()
+                    .find(|t| t.kind == ServiceKind::Accel)
+                    .map_or(1, |t| t.decimate)
+            ),
+            None => format!(
+                "{}: not serving yet: {host}:{} cannot be bound; trying again every {} s \
+                 (the set runs on without the live view)",
+                l.name,
+                l.port,
+                BIND_RETRY_NS / 1_000_000_000
+            ),
+        }
     }
 
     /// Follows the clients' subscriptions and forwards every waiting message once; returns how
@@ -197,12 +288,19 @@ impl Bridge {
     /// A subscription the set refuses (a type mismatch), or a receive failure.
     pub fn poll(&mut self, node: &IoxNode) -> Result<u64, ToolError> {
         let mut total = 0;
+        if self.server.is_none() && now_ns() >= self.listen.retry_at_ns {
+            self.server = self.listen.try_bind(now_ns())?;
+            if self.server.is_some() {
+                eprintln!("{}", self.serving_line());
+            }
+        }
         for (i, tap) in self.taps.iter_mut().enumerate() {
-            tap.follow(node, self.server.wanted(i), now_ns())?;
-            let Some(sub) = tap.sub.as_ref() else {
+            let wanted = self.server.as_ref().is_some_and(|s| s.wanted(i));
+            tap.follow(node, wanted, now_ns())?;
+            let (Some(sub), Some(server)) = (tap.sub.as_ref(), self.server.as_ref()) else {
                 continue;
             };
-            let (server, buf, offset) = (&self.server, &mut self.buf, self.offset_ns);
+            let (buf, offset) = (&mut self.buf, self.offset_ns);
             let (counts, streams, decimator) =
                 (&mut tap.counts, &mut tap.streams, &mut tap.decimator);
             let hb = &mut self.hb;
@@ -276,9 +374,13 @@ impl Bridge {
         self.poll(node)?;
         self.beat(true)?;
         let report = BridgeReport {
-            port: self.server.port(),
-            clients: self.server.clients_seen(),
-            subscriptions: self.server.subscriptions_seen(),
+            port: self.port().unwrap_or(0),
+            clients: self.server.as_ref().map_or(0, LiveServer::clients_seen),
+            subscriptions: self
+                .server
+                .as_ref()
+                .map_or(0, LiveServer::subscriptions_seen),
+            failed_binds: self.listen.failed_binds,
             topics: self
                 .taps
                 .iter()
@@ -289,7 +391,9 @@ impl Bridge {
                 .collect(),
             total: self.totals(),
         };
-        self.server.stop();
+        if let Some(server) = self.server.take() {
+            server.stop();
+        }
         Ok(report)
     }
 }

@@ -60,21 +60,12 @@ impl FoxgloveArgs {
             client_backlog: cfg.foxglove.client_backlog as usize,
             duration_s: self.duration,
             restarts: self.restarts,
+            // Inside the set (the launcher names the process) a port in use must not stop it.
+            wait_for_address: std::env::var_os(env::NAME).is_some(),
         };
         let node = crate::cli::common::observer_node(&cfg, &self.name)?;
         let bridge = Bridge::start(&node, &cfg, &opts)?;
-        let shown = if opts.host.contains(':') {
-            format!("[{}]", opts.host)
-        } else {
-            opts.host.clone()
-        };
-        eprintln!(
-            "{}: serving prefix {} on ws://{shown}:{} (Foxglove: Open connection → Foxglove \
-             WebSocket; layout docs/foxglove-layout.json); acceleration 1 in {accel_decimate}",
-            self.name,
-            cfg.global.prefix,
-            bridge.port()
-        );
+        eprintln!("{}", bridge.serving_line());
         let end = self.duration.map(|d| now_ns() + (d * 1e9) as u64);
         let r = bridge.run_until(&node, end)?;
         if self.json {
