@@ -10,7 +10,9 @@ use tracing::{Event, Subscriber};
 use tracing_subscriber::EnvFilter;
 use tracing_subscriber::fmt::format::Writer;
 use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
+use tracing_subscriber::layer::{Layer, SubscriberExt};
 use tracing_subscriber::registry::LookupSpan;
+use tracing_subscriber::util::SubscriberInitExt;
 
 /// The variable read first for the filter.
 pub const LOG_VAR: &str = "HUBWATCH_LOG";
@@ -58,10 +60,15 @@ pub fn init() {
         Ok(f) => (f, None),
         Err(e) => (EnvFilter::new("info"), Some(e)),
     };
-    let ok = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    // The filter applies to the lines only: the Foxglove SDK's overflow reports are counted
+    // whatever it lets through (`foxglove::overflow`).
+    let lines = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .event_format(Line)
+        .with_filter(filter);
+    let ok = tracing_subscriber::registry()
+        .with(lines)
+        .with(crate::foxglove::overflow::OverflowReports)
         .try_init()
         .is_ok();
     if ok && let (Some(e), Some(var)) = (bad, var) {

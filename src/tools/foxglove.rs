@@ -74,6 +74,9 @@ pub struct BridgeReport {
     pub clients: u64,
     /// Channel subscriptions they made.
     pub subscriptions: u64,
+    /// The SDK's reports that a client's outbox overflowed and it dropped messages for that
+    /// client (at least one message each; at most one report per 30 s: `foxglove::overflow`).
+    pub client_overflows: u64,
     /// Times the address could not be bound (with `wait_for_address`; 0 when it bound at once).
     pub failed_binds: u64,
     /// Per service.
@@ -197,6 +200,7 @@ fn realtime_offset_ns() -> i128 {
 pub struct Bridge {
     server: Option<LiveServer>,
     listen: Listen,
+    overflows_said: u64,
     taps: Vec<Tap>,
     hb: Heartbeat,
     offset_ns: i128,
@@ -239,6 +243,7 @@ impl Bridge {
         Ok(Bridge {
             server,
             listen,
+            overflows_said: crate::foxglove::client_overflow_reports(),
             taps,
             hb,
             offset_ns: realtime_offset_ns(),
@@ -336,6 +341,16 @@ impl Bridge {
     }
 
     fn beat(&mut self, last: bool) -> Result<(), ToolError> {
+        let overflows = crate::foxglove::client_overflow_reports();
+        if overflows > self.overflows_said {
+            self.overflows_said = overflows;
+            eprintln!(
+                "{}: a Foxglove client falls behind: the SDK dropped its oldest messages for it \
+                 (overflow report {overflows}; the SDK reports at most once per 30 s; a larger \
+                 foxglove.client_backlog or a lower rate helps)",
+                self.listen.name
+            );
+        }
         let t = self.totals();
         let c = &mut self.hb.counters;
         (c.received, c.published, c.dropped, c.invalid) =
@@ -381,6 +396,7 @@ impl Bridge {
                 .as_ref()
                 .map_or(0, LiveServer::subscriptions_seen),
             failed_binds: self.listen.failed_binds,
+            client_overflows: crate::foxglove::client_overflow_reports(),
             topics: self
                 .taps
                 .iter()

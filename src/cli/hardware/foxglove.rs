@@ -82,8 +82,9 @@ impl FoxgloveArgs {
         }
         writeln!(
             out,
-            "{} client(s), {} message(s) sent, {} lost by the bridge (its buffer overflowed)",
-            r.clients, r.total.sent, r.total.lost
+            "{} client(s), {} message(s) sent, {} lost by the bridge (its buffer overflowed), {} \
+             client outbox overflow report(s) (messages the SDK dropped for a slow client)",
+            r.clients, r.total.sent, r.total.lost, r.client_overflows
         )?;
         Ok(())
     }
