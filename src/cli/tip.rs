@@ -152,7 +152,7 @@ pub struct EstimateArgs {
     /// Model preset.
     #[arg(long, default_value = "blade-1m-tip")]
     pub preset: Preset,
-    /// Filter: sskf, tvkf, gdm (alias aug), dm-akf.
+    /// Filter: sskf, tvkf, gdm (alias aug), dm-akf, gm-akf.
     #[arg(long, default_value = "sskf")]
     pub filter: FilterKind,
     /// Sample rate of the input, Hz.
@@ -178,6 +178,12 @@ pub struct EstimateArgs {
     /// `[tip]`'s.
     #[arg(long)]
     pub dummy_sigma_m_rts: Option<f64>,
+    /// GM-AKF stationary force σ, N; default `[tip]`'s.
+    #[arg(long)]
+    pub force_sigma_n: Option<f64>,
+    /// GM-AKF force bandwidth (Butterworth corner), Hz; default `[tip]`'s.
+    #[arg(long)]
+    pub force_bandwidth_hz: Option<f64>,
     /// The filter model's input hold: zoh (force held over a sample) or foh (linear between
     /// samples; GDM always runs zoh).
     #[arg(long, default_value = "zoh")]
@@ -212,6 +218,8 @@ impl EstimateArgs {
             calibrate_f1_hz: self.calibrate_f1_hz,
             force_walk_n_per_rts: self.force_walk_n_per_rts.unwrap_or(d.force_walk_n_per_rts),
             dummy_sigma_m_rts: self.dummy_sigma_m_rts.unwrap_or(d.dummy_sigma_m_rts),
+            force_sigma_n: self.force_sigma_n.unwrap_or(d.force_sigma_n),
+            force_bandwidth_hz: self.force_bandwidth_hz.unwrap_or(d.force_bandwidth_hz),
             input_hold: self.input_hold,
             full_scale_mps2: self.full_scale_mps2,
             guard_deflection_m: self.guard_deflection_m,
@@ -312,6 +320,8 @@ mod tests {
             calibrate_f1_hz: None,
             force_walk_n_per_rts: None,
             dummy_sigma_m_rts: None,
+            force_sigma_n: None,
+            force_bandwidth_hz: None,
             input_hold: InputHold::Foh,
             full_scale_mps2: 2000.0,
             guard_deflection_m: 10.0,

@@ -11,6 +11,7 @@ use super::design::FilterModel;
 use super::dmakf::DmAkf;
 use super::filter::{FilterKind, KalmanError, TipEstimate, TipFilter};
 use super::gdm::Gdm;
+use super::gmakf::GmAkf;
 use super::guard::Guarded;
 use super::sskf::Sskf;
 use super::tvkf::Tvkf;
@@ -51,6 +52,12 @@ pub fn build_from_model(
             model,
             config.walk_per_sample(),
             config.dummy_per_sample(),
+        )?),
+        FilterKind::GmAkf => Box::new(GmAkf::new(
+            model,
+            config.force_sigma_n,
+            config.force_bandwidth_hz,
+            config.model_error_ratio,
         )?),
     };
     Ok(Box::new(Guarded::new(

@@ -10,7 +10,7 @@ use crate::model::Preset;
 /// ```toml
 /// [tip]
 /// preset = "blade-1m-tip"   # lab-beam | blade-1m | blade-1m-tip | smd-2dof
-/// filter = "sskf"           # sskf | tvkf | gdm | dm-akf
+/// filter = "sskf"           # sskf | tvkf | gdm | dm-akf | gm-akf
 /// rate_hz = 1000.0          # sample rate, 1 Hz – 50 kHz
 /// force_psd_n2_per_hz = 2e-3            # unknown force: one-sided white PSD, N²/Hz (> 0)
 /// accel_noise_mps2_per_rthz = 0.0268     # accelerometer noise density, m/s²/√Hz (> 0)
@@ -21,6 +21,8 @@ use crate::model::Preset;
 /// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
 /// force_walk_n_per_rts = 300.0           # DM-AKF force random walk, N/√s
 /// dummy_sigma_m_rts = 3.16e-2            # DM-AKF dummy-deflection noise, m·√s
+/// force_sigma_n = 1.0                    # GM-AKF stationary force σ, N
+/// force_bandwidth_hz = 50.0              # GM-AKF force bandwidth (Butterworth corner), Hz
 /// input_hold = "zoh"        # the force between samples: zoh (held) | foh (linear)
 /// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
 /// guard_deflection_m = 10.0 # an estimate beyond this (or non-finite) resets the filter
@@ -29,7 +31,8 @@ use crate::model::Preset;
 /// Every noise setting is a continuous-time spectral density, converted to the per-sample
 /// value at `rate_hz` inside the filter design (docs/accuracy.md, "Rate-free tuning"), so one
 /// configuration means the same filter at 1, 10 or 50 kHz: σ_u² = G_u·f_s/2,
-/// σ_v = n_a·√(f_s/2), q_u = w²/f_s (random walk), σ_d = s_d·√f_s (dummy measurement).
+/// σ_v = n_a·√(f_s/2), q_u = w²/f_s (random walk), σ_d = s_d·√f_s (dummy measurement);
+/// the GM-AKF's force (σ_F, f_u) is continuous-time by construction (joint Van Loan).
 /// The round-1 per-sample keys (`sigma_u_n`, `sigma_v_mps2`, `input_walk_n`,
 /// `dummy_sigma_m`) are refused with the converted value in the message.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,6 +64,13 @@ pub struct TipFilterConfig {
     /// DM-AKF: noise density of the dummy zero-deflection measurement, m·√s (> 0): per sample
     /// σ_d = s_d·√f_s (a continuous measurement averaged over one sample).
     pub dummy_sigma_m_rts: f64,
+    /// GM-AKF: the force's stationary σ, N (> 0): the RMS of a force modelled as white noise
+    /// through a 2nd-order Butterworth low-pass at `force_bandwidth_hz`
+    /// ([`crate::model::gauss_markov`]). Default 1 N: the simulator's force scale.
+    pub force_sigma_n: f64,
+    /// GM-AKF: the force's bandwidth, Hz (0 < f_u < f_s/2): the corner of its Butterworth
+    /// shaping filter. Default 50 Hz: the top of the simulator's excitation band.
+    pub force_bandwidth_hz: f64,
     /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
     /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
     pub hp_cutoff_hz: Option<f64>,
@@ -104,6 +114,8 @@ impl Default for TipFilterConfig {
             calibrate_f1_hz: None,
             force_walk_n_per_rts: 300.0,
             dummy_sigma_m_rts: 3.16e-2,
+            force_sigma_n: 1.0,
+            force_bandwidth_hz: 50.0,
             hp_cutoff_hz: None,
             input_hold: crate::model::InputHold::Zoh,
             full_scale_mps2: 2000.0,
@@ -128,6 +140,10 @@ pub struct Tuning {
     pub force_walk_n_per_rts: f64,
     /// `dummy_sigma_m_rts`.
     pub dummy_sigma_m_rts: f64,
+    /// `force_sigma_n`.
+    pub force_sigma_n: f64,
+    /// `force_bandwidth_hz`.
+    pub force_bandwidth_hz: f64,
 }
 
 impl Default for Tuning {
@@ -143,6 +159,8 @@ impl Tuning {
         c.model_error_ratio = self.model_error_ratio;
         c.force_walk_n_per_rts = self.force_walk_n_per_rts;
         c.dummy_sigma_m_rts = self.dummy_sigma_m_rts;
+        c.force_sigma_n = self.force_sigma_n;
+        c.force_bandwidth_hz = self.force_bandwidth_hz;
     }
 }
 
@@ -199,6 +217,8 @@ impl TipFilterConfig {
             model_error_ratio: self.model_error_ratio,
             force_walk_n_per_rts: self.force_walk_n_per_rts,
             dummy_sigma_m_rts: self.dummy_sigma_m_rts,
+            force_sigma_n: self.force_sigma_n,
+            force_bandwidth_hz: self.force_bandwidth_hz,
         }
     }
 
@@ -321,6 +341,14 @@ impl TipFilterConfig {
                 "dummy_sigma_m_rts",
                 self.dummy_sigma_m_rts,
                 self.dummy_sigma_m_rts > 0.0,
+            ),
+            ("force_sigma_n", self.force_sigma_n, self.force_sigma_n > 0.0),
+            (
+                "force_bandwidth_hz",
+                self.force_bandwidth_hz,
+                self.force_bandwidth_hz > 0.0
+                    && (self.filter != FilterKind::GmAkf
+                        || self.force_bandwidth_hz < 0.5 * self.rate_hz),
             ),
             (
                 "model_error_ratio",

@@ -37,6 +37,9 @@ pub struct FilterModel {
     pub sigma_u_n: f64,
     /// Modal balancing transform T (x_m = T x = [η; η'/ω]) and its inverse, for the DARE.
     pub modal_balance: Option<(DMatrix<f64>, DMatrix<f64>)>,
+    /// The continuous model it was discretised from (`None` when built from a discrete one):
+    /// the Gauss–Markov filter discretises it jointly with its force state.
+    pub continuous: Option<ContinuousModel>,
 }
 
 /// The model specification the configuration describes (preset, mesh, calibration).
@@ -115,6 +118,7 @@ impl FilterModel {
             }
             fm.modal_balance = Some((t, t_inv));
         }
+        fm.continuous = Some(cm);
         Ok(fm)
     }
 
@@ -149,6 +153,7 @@ impl FilterModel {
             sigma_v_mps2,
             sigma_u_n,
             modal_balance: None,
+            continuous: None,
         }
     }
 

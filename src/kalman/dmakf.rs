@@ -133,7 +133,7 @@ impl DmAkf {
 /// the force state's variance (N²) is many decades from the modal states', so after that
 /// solve every state is rescaled to unit prior variance and the DARE is solved and checked
 /// again there (a diagonal balancing from the solution itself).
-fn solve_dare(
+pub(super) fn solve_dare(
     model: &FilterModel,
     a_a: &DMatrix<f64>,
     q_a: &DMatrix<f64>,

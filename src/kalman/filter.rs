@@ -88,8 +88,8 @@ pub enum KalmanError {
         /// The feedthrough.
         d: f64,
     },
-    /// The filter name is not sskf, tvkf, gdm or dm-akf.
-    #[error("unknown filter (expected sskf, tvkf, gdm or dm-akf)")]
+    /// The filter name is not sskf, tvkf, gdm, dm-akf or gm-akf.
+    #[error("unknown filter (expected sskf, tvkf, gdm, dm-akf or gm-akf)")]
     UnknownFilter,
 }
 
@@ -170,15 +170,18 @@ pub enum FilterKind {
     Gdm,
     /// Augmented (force random-walk) filter with a dummy displacement measurement.
     DmAkf,
+    /// Augmented filter with a band-limited (Gauss–Markov) force, discretised jointly.
+    GmAkf,
 }
 
 impl FilterKind {
     /// All kinds.
-    pub const ALL: [FilterKind; 4] = [
+    pub const ALL: [FilterKind; 5] = [
         FilterKind::Sskf,
         FilterKind::Tvkf,
         FilterKind::Gdm,
         FilterKind::DmAkf,
+        FilterKind::GmAkf,
     ];
 
     /// The name used on the command line and in TOML.
@@ -189,6 +192,7 @@ impl FilterKind {
             FilterKind::Tvkf => "tvkf",
             FilterKind::Gdm => "gdm",
             FilterKind::DmAkf => "dm-akf",
+            FilterKind::GmAkf => "gm-akf",
         }
     }
 }

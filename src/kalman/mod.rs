@@ -1,11 +1,12 @@
 //! Kalman filters for blade-tip deflection from one accelerometer with an unknown input force.
 //!
-//! Four filters share the [`TipFilter`] trait and are built from a [`TipFilterConfig`]
+//! Five filters share the [`TipFilter`] trait and are built from a [`TipFilterConfig`]
 //! (the `[tip]` section of `hubwatch.toml`) by [`build`]:
 //! [`Sskf`] (steady-state, DARE gain, drift-free), [`Tvkf`] (time-varying, Joseph form),
 //! [`Gdm`] (joint input-state inversion with a drift-control high-pass; refuses
 //! non-minimum-phase pairs) and [`DmAkf`] (augmented force state plus a dummy displacement
-//! measurement: real time, no high-pass).
+//! measurement: real time, no high-pass) and [`GmAkf`] (a band-limited Gauss–Markov force
+//! state discretised jointly with the beam: no hold, no dummy).
 //! A step takes one acceleration sample (m/s²) and allocates nothing; a non-finite sample is
 //! rejected with [`KalmanError::NonFiniteSample`], counted, and leaves the state untouched, and
 //! so is a finite one beyond the accelerometer's full scale ([`KalmanError::OutOfRange`]); an
@@ -41,6 +42,7 @@ pub mod design;
 pub mod dmakf;
 pub mod filter;
 pub mod gdm;
+pub mod gmakf;
 pub mod guard;
 pub mod live_score;
 pub mod metrics;
@@ -55,6 +57,7 @@ pub use build::{build, build_from_model, estimate_record};
 pub use config::TipFilterConfig;
 pub use design::FilterModel;
 pub use dmakf::DmAkf;
+pub use gmakf::GmAkf;
 pub use filter::{FilterCounters, FilterKind, KalmanError, TipEstimate, TipFilter};
 pub use gdm::Gdm;
 pub use guard::Guarded;

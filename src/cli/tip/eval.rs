@@ -202,11 +202,13 @@ fn print_matrix(
     let t = spec.tuning;
     writeln!(
         out,
-        "tuning (rate-free): force PSD {:e} N²/Hz, force walk {:e} N/√s, dummy {:e} m·√s, model error {:e}; \
+        "tuning (rate-free): force PSD {:e} N²/Hz, force walk {:e} N/√s, dummy {:e} m·√s, GM force σ {:e} N to {:e} Hz, model error {:e}; \
          noise % is at 1 kHz, the density kept ({:.2}× per sample here)",
         t.force_psd_n2_per_hz,
         t.force_walk_n_per_rts,
         t.dummy_sigma_m_rts,
+        t.force_sigma_n,
+        t.force_bandwidth_hz,
         t.model_error_ratio,
         noise_pct_at(1.0, spec.rate_hz)
     )?;

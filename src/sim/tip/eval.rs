@@ -329,16 +329,19 @@ pub enum Variant {
     GdmOffline,
     /// Augmented filter with a dummy displacement measurement (real time, no high-pass).
     DmAkf,
+    /// Augmented filter with a band-limited (Gauss–Markov) force (real time).
+    GmAkf,
 }
 
 impl Variant {
     /// Every variant, in table order.
-    pub const ALL: [Variant; 5] = [
+    pub const ALL: [Variant; 6] = [
         Variant::Sskf,
         Variant::Tvkf,
         Variant::Gdm,
         Variant::GdmOffline,
         Variant::DmAkf,
+        Variant::GmAkf,
     ];
 
     /// The name used in tables and figure file names.
@@ -350,6 +353,7 @@ impl Variant {
             Variant::Gdm => "gdm",
             Variant::GdmOffline => "gdm-offline",
             Variant::DmAkf => "dm-akf",
+            Variant::GmAkf => "gm-akf",
         }
     }
 
@@ -360,6 +364,7 @@ impl Variant {
             Variant::Tvkf => FilterKind::Tvkf,
             Variant::Gdm | Variant::GdmOffline => FilterKind::Gdm,
             Variant::DmAkf => FilterKind::DmAkf,
+            Variant::GmAkf => FilterKind::GmAkf,
         };
         case.hp_cutoff_hz = if self == Variant::GdmOffline {
             Some(0.0)

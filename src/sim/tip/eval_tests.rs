@@ -214,6 +214,7 @@ fn the_live_default_at_the_live_rate_holds_its_targets_over_seeds_one_to_eight()
         FilterKind::Tvkf => Variant::Tvkf,
         FilterKind::Gdm => Variant::Gdm,
         FilterKind::DmAkf => Variant::DmAkf,
+        FilterKind::GmAkf => Variant::GmAkf,
     };
     let mut runs: Vec<((ExcitationKind, bool, u64), MatrixRow)> = Vec::new();
     for t in &TARGETS {

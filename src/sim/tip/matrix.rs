@@ -141,6 +141,7 @@ fn axes(
                 Variant::Gdm,
                 Variant::GdmOffline,
                 Variant::DmAkf,
+                Variant::GmAkf,
             ],
             &[5.0],
         )
@@ -258,10 +259,16 @@ pub fn run_matrix_with(
     })
 }
 
-/// The fastest step per variant over the matrix (sskf, tvkf, gdm, dm-akf), ns.
+/// The fastest step per variant over the matrix (sskf, tvkf, gdm, dm-akf, gm-akf), ns.
 #[must_use]
 pub fn fastest_steps(report: &MatrixReport) -> Vec<(Variant, f64)> {
-    [Variant::Sskf, Variant::Tvkf, Variant::Gdm, Variant::DmAkf]
+    [
+        Variant::Sskf,
+        Variant::Tvkf,
+        Variant::Gdm,
+        Variant::DmAkf,
+        Variant::GmAkf,
+    ]
         .iter()
         .filter_map(|&v| {
             report
