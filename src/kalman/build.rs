@@ -53,11 +53,15 @@ pub fn build_from_model(
             config.walk_per_sample(),
             config.dummy_per_sample(),
         )?),
+        // No model-error forces for the GM-AKF: on every DOF (rotations included) they
+        // dominate its innovation at any ratio the other filters use (1e-3: NIS 0.03, band
+        // NRMSE 14 % against 0.92 and 7.7 % without them; docs/accuracy.md); the mismatch is
+        // left to the force state.
         FilterKind::GmAkf => Box::new(GmAkf::new(
             model,
             config.force_sigma_n,
             config.force_bandwidth_hz,
-            config.model_error_ratio,
+            0.0,
         )?),
     };
     Ok(Box::new(Guarded::new(
