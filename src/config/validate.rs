@@ -144,6 +144,14 @@ impl Config {
             1e3,
             "m·√s",
         )?;
+        range("tip.force_sigma_n", t.force_sigma_n, 1e-9, 1e6, "N")?;
+        range(
+            "tip.force_bandwidth_hz",
+            t.force_bandwidth_hz,
+            1e-3,
+            2.5e4,
+            "Hz",
+        )?;
         range("tip.model_error_ratio", t.model_error_ratio, 0.0, 10.0, "")
     }
 

@@ -21,7 +21,7 @@ use crate::model::Preset;
 /// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
 /// force_walk_n_per_rts = 300.0           # DM-AKF force random walk, N/√s
 /// dummy_sigma_m_rts = 3.16e-2            # DM-AKF dummy-deflection noise, m·√s
-/// force_sigma_n = 1.0                    # GM-AKF stationary force σ, N
+/// force_sigma_n = 0.707                  # GM-AKF stationary force σ, N
 /// force_bandwidth_hz = 50.0              # GM-AKF force bandwidth (Butterworth corner), Hz
 /// input_hold = "zoh"        # the force between samples: zoh (held) | foh (linear)
 /// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
@@ -66,7 +66,8 @@ pub struct TipFilterConfig {
     pub dummy_sigma_m_rts: f64,
     /// GM-AKF: the force's stationary σ, N (> 0): the RMS of a force modelled as white noise
     /// through a 2nd-order Butterworth low-pass at `force_bandwidth_hz`
-    /// ([`crate::model::gauss_markov`]). Default 1 N: the simulator's force scale.
+    /// ([`crate::model::gauss_markov`]). Default 0.707 N: the RMS of the simulator's 1 N
+    /// chirp (0.5–50 Hz), whose one-sided PSD (0.0101 N²/Hz) the model's (0.0090) matches.
     pub force_sigma_n: f64,
     /// GM-AKF: the force's bandwidth, Hz (0 < f_u < f_s/2): the corner of its Butterworth
     /// shaping filter. Default 50 Hz: the top of the simulator's excitation band.
@@ -114,7 +115,7 @@ impl Default for TipFilterConfig {
             calibrate_f1_hz: None,
             force_walk_n_per_rts: 300.0,
             dummy_sigma_m_rts: 3.16e-2,
-            force_sigma_n: 1.0,
+            force_sigma_n: 0.707,
             force_bandwidth_hz: 50.0,
             hp_cutoff_hz: None,
             input_hold: crate::model::InputHold::Zoh,
@@ -342,7 +343,11 @@ impl TipFilterConfig {
                 self.dummy_sigma_m_rts,
                 self.dummy_sigma_m_rts > 0.0,
             ),
-            ("force_sigma_n", self.force_sigma_n, self.force_sigma_n > 0.0),
+            (
+                "force_sigma_n",
+                self.force_sigma_n,
+                self.force_sigma_n > 0.0,
+            ),
             (
                 "force_bandwidth_hz",
                 self.force_bandwidth_hz,

@@ -64,7 +64,11 @@ impl GmAkf {
                 force_bandwidth_hz,
                 force_bandwidth_hz > 0.0 && force_bandwidth_hz < 0.5 * rate_hz,
             ),
-            ("model_error_ratio", model_error_ratio, model_error_ratio >= 0.0),
+            (
+                "model_error_ratio",
+                model_error_ratio,
+                model_error_ratio >= 0.0,
+            ),
         ] {
             if !(ok && value.is_finite()) {
                 return Err(KalmanError::BadConfig { field, value });

@@ -57,8 +57,13 @@ fn nis_and_coverage_are_honest_when_the_truth_is_the_gm_model() {
     let mut c = config(rate);
     c.set_sensor_sigma(sigma_v);
     let model = FilterModel::new(&c).unwrap();
-    let mut f = GmAkf::new(&model, c.force_sigma_n, c.force_bandwidth_hz, c.model_error_ratio)
-        .unwrap();
+    let mut f = GmAkf::new(
+        &model,
+        c.force_sigma_n,
+        c.force_bandwidth_hz,
+        c.model_error_ratio,
+    )
+    .unwrap();
     let sys = Preset::Blade1mTip.spec().second_order().unwrap();
     let cm = ContinuousModel::from_second_order(&sys).unwrap();
     let gm = crate::model::GaussMarkovModel::new(
@@ -108,7 +113,10 @@ fn nis_and_coverage_are_honest_when_the_truth_is_the_gm_model() {
     let (nis, nees) = (nis / n as f64, nees / n as f64);
     let cov = 100.0 * inside as f64 / n as f64;
     // The innovations are white for the right filter: 4σ of the mean of n χ²(1) draws.
-    assert!((nis - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(), "NIS {nis}");
+    assert!(
+        (nis - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(),
+        "NIS {nis}"
+    );
     // ~40 independent stretches: 4σ of the mean of 40 χ²(1) is ±0.9, of the coverage ±13
     // points; the observed values are far tighter (printed on failure), the bounds are the
     // statistics'.
@@ -147,9 +155,11 @@ fn bad_gm_keys_are_refused_by_name() {
         }
     }
     // The parsed key names are the documented ones.
-    let c: TipFilterConfig = toml::from_str(
-        "filter = \"gm-akf\"\nforce_sigma_n = 0.5\nforce_bandwidth_hz = 80.0",
-    )
-    .unwrap();
-    assert_eq!((c.filter, c.force_sigma_n, c.force_bandwidth_hz), (FilterKind::GmAkf, 0.5, 80.0));
+    let c: TipFilterConfig =
+        toml::from_str("filter = \"gm-akf\"\nforce_sigma_n = 0.5\nforce_bandwidth_hz = 80.0")
+            .unwrap();
+    assert_eq!(
+        (c.filter, c.force_sigma_n, c.force_bandwidth_hz),
+        (FilterKind::GmAkf, 0.5, 80.0)
+    );
 }

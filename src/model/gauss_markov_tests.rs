@@ -69,7 +69,10 @@ fn the_discrete_force_is_stationary_with_the_configured_sigma() {
         let var_u = p[(n, n)];
         let var_du = p[(n + 1, n + 1)];
         // Round-off of the k doublings and of the stationary sum: ~1e-9 relative.
-        assert!((var_u / (sigma * sigma) - 1.0).abs() < 1e-8, "{rate}: {var_u}");
+        assert!(
+            (var_u / (sigma * sigma) - 1.0).abs() < 1e-8,
+            "{rate}: {var_u}"
+        );
         assert!(
             (var_du / (wu * wu * sigma * sigma) - 1.0).abs() < 1e-8,
             "{rate}: {var_du}"
@@ -93,7 +96,11 @@ fn joint_q_is_the_sampled_continuous_process() {
         let lyap = &gm.a * &p + &p * gm.a.transpose() + &gm.w;
         // Relative to the terms' size: ‖AP‖ is the scale of the cancellation.
         let scale = (&gm.a * &p).norm();
-        assert!(lyap.norm() / scale < 1e-8, "{rate}: {:e}", lyap.norm() / scale);
+        assert!(
+            lyap.norm() / scale < 1e-8,
+            "{rate}: {:e}",
+            lyap.norm() / scale
+        );
     }
     let dt = 1.0 / 50_000.0;
     let (phi, q) = gm.discretise(50_000.0).unwrap();

@@ -111,6 +111,26 @@ const ACHIEVED: &[(&str, Variant, usize, f64)] = &[
         3.00,
     ),
     ("impulse 2σ coverage, mismatched", Variant::DmAkf, 0, 3.00),
+    ("chirp peak, matched", Variant::GmAkf, 0, 0.75),
+    ("chirp peak, mismatched", Variant::GmAkf, 7, 0.0),
+    (
+        "impulse event median peak, matched",
+        Variant::GmAkf,
+        0,
+        63.08,
+    ),
+    (
+        "impulse event median peak, mismatched",
+        Variant::GmAkf,
+        8,
+        0.0,
+    ),
+    ("chirp NRMSE, matched", Variant::GmAkf, 0, 12.63),
+    ("chirp NRMSE, mismatched", Variant::GmAkf, 0, 4.22),
+    ("impulse NRMSE, matched", Variant::GmAkf, 0, 18.71),
+    ("impulse NRMSE, mismatched", Variant::GmAkf, 0, 3.00),
+    ("chirp 2σ coverage, mismatched", Variant::GmAkf, 8, 0.0),
+    ("impulse 2σ coverage, mismatched", Variant::GmAkf, 0, 1.08),
 ];
 
 #[test]
@@ -205,10 +225,7 @@ const LIVE_ACHIEVED: &[(&str, usize, f64)] = &[
 
 #[test]
 fn the_live_default_at_the_live_rate_holds_its_targets_over_seeds_one_to_eight() {
-    use crate::sim::tip::matrix::{MatrixRow, noise_pct_at, oversample_at};
-    use crate::sim::tip::targets::{SeedStat, TARGETS};
     let cfg = crate::config::Config::load(None).unwrap();
-    let rate = cfg.stream.accel_rate_hz;
     let variant = match cfg.tip.filter {
         FilterKind::Sskf => Variant::Sskf,
         FilterKind::Tvkf => Variant::Tvkf,
@@ -216,6 +233,81 @@ fn the_live_default_at_the_live_rate_holds_its_targets_over_seeds_one_to_eight()
         FilterKind::DmAkf => Variant::DmAkf,
         FilterKind::GmAkf => Variant::GmAkf,
     };
+    holds_at_rate(&cfg, variant, cfg.stream.accel_rate_hz, LIVE_ACHIEVED);
+}
+
+/// The GM-AKF (`[tip]`'s rate-free σ_F, f_u) at 10 kHz, as
+/// `hubwatch eval tip --quick --seeds 1-8 --rates 1000,10000,50000` prints it (not the live
+/// default: it misses the band NRMSE targets dm-akf meets; docs/accuracy.md).
+const GM_AKF_10K: &[(&str, usize, f64)] = &[
+    ("chirp peak, matched", 7, 0.0),
+    ("chirp peak, mismatched", 6, 0.0),
+    ("impulse event median peak, matched", 0, 1.04),
+    ("impulse event median peak, mismatched", 8, 0.0),
+    ("chirp NRMSE, matched", 0, 5.82),
+    ("chirp NRMSE, mismatched", 0, 4.23),
+    ("impulse NRMSE, matched", 0, 4.40),
+    ("impulse NRMSE, mismatched", 0, 2.83),
+    ("chirp 2σ coverage, mismatched", 7, 0.0),
+    ("impulse 2σ coverage, mismatched", 0, 1.26),
+];
+
+#[test]
+fn the_gm_akf_at_ten_khz_holds_its_targets_over_seeds_one_to_eight() {
+    let mut cfg = crate::config::Config::load(None).unwrap();
+    cfg.tip.filter = FilterKind::GmAkf;
+    holds_at_rate(&cfg, Variant::GmAkf, 10_000.0, GM_AKF_10K);
+}
+
+/// Rate-free by construction: the GM-AKF's mismatched cells at 10 kHz are within 1 point of
+/// the same cells at 1 kHz (the 1 kHz matrix of [`reports`], same tuning). The matched cells
+/// are not compared: the matched truth holds its force over each sample, which a
+/// continuous-force model cannot represent at 1 kHz (docs/accuracy.md).
+#[test]
+fn the_gm_akf_mismatched_cells_agree_at_one_and_ten_khz() {
+    use crate::sim::tip::matrix::{noise_pct_at, oversample_at};
+    use crate::sim::tip::targets::cell;
+    for excitation in [ExcitationKind::Chirp, ExcitationKind::Impulses] {
+        let at_1k: Vec<_> = cell(reports(), excitation, Variant::GmAkf, false).collect();
+        assert_eq!(at_1k.len(), 8);
+        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+        let (mut nrmse, mut cov, mut peak) = (Vec::new(), Vec::new(), Vec::new());
+        for seed in 1..=8u64 {
+            let mut case = Case::science(excitation, FilterKind::GmAkf, false);
+            case.rate_hz = 10_000.0;
+            case.noise_pct = noise_pct_at(5.0, 10_000.0);
+            case.oversample = oversample_at(10, 10_000.0);
+            case.seed = seed;
+            let r = run(&case).unwrap();
+            nrmse.push(r.band.nrmse_pct);
+            cov.push(r.coverage_pct);
+            peak.push(r.band.peak_pct);
+        }
+        let lo = |f: &dyn Fn(&crate::sim::tip::matrix::MatrixRow) -> f64| {
+            mean(&at_1k.iter().map(|r| f(r)).collect::<Vec<_>>())
+        };
+        for (what, a, b) in [
+            ("band NRMSE", lo(&|r| r.band.nrmse_pct), mean(&nrmse)),
+            ("2σ coverage", lo(&|r| r.coverage_pct), mean(&cov)),
+            ("band peak", lo(&|r| r.band.peak_pct), mean(&peak)),
+        ] {
+            assert!(
+                (a - b).abs() <= 1.0,
+                "{excitation:?} {what}: {a:.2} at 1 kHz, {b:.2} at 10 kHz"
+            );
+        }
+    }
+}
+
+/// One-sided check of `table` for `variant` at `rate` with `cfg`'s `[tip]` tuning and hold.
+fn holds_at_rate(
+    cfg: &crate::config::Config,
+    variant: Variant,
+    rate: f64,
+    table: &[(&str, usize, f64)],
+) {
+    use crate::sim::tip::matrix::{MatrixRow, noise_pct_at, oversample_at};
+    use crate::sim::tip::targets::{SeedStat, TARGETS};
     let mut runs: Vec<((ExcitationKind, bool, u64), MatrixRow)> = Vec::new();
     for t in &TARGETS {
         let mut judged = Vec::new();
@@ -249,7 +341,7 @@ fn the_live_default_at_the_live_rate_holds_its_targets_over_seeds_one_to_eight()
             judged.extend(t.judge(row));
         }
         let what = format!("{} / {} at {rate} Hz", t.label, variant.name());
-        let &(_, k, short) = LIVE_ACHIEVED
+        let &(_, k, short) = table
             .iter()
             .find(|a| a.0 == t.label)
             .unwrap_or_else(|| panic!("{what}: not in the table"));

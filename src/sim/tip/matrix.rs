@@ -269,17 +269,17 @@ pub fn fastest_steps(report: &MatrixReport) -> Vec<(Variant, f64)> {
         Variant::DmAkf,
         Variant::GmAkf,
     ]
-        .iter()
-        .filter_map(|&v| {
-            report
-                .rows
-                .iter()
-                .filter(|r| r.variant == v)
-                .map(|r| r.step_ns)
-                .reduce(f64::min)
-                .map(|ns| (v, ns))
-        })
-        .collect()
+    .iter()
+    .filter_map(|&v| {
+        report
+            .rows
+            .iter()
+            .filter(|r| r.variant == v)
+            .map(|r| r.step_ns)
+            .reduce(f64::min)
+            .map(|ns| (v, ns))
+    })
+    .collect()
 }
 
 /// The matrix once per seed, in parallel (one thread per seed, at most the machine's
