@@ -11,6 +11,7 @@ use super::design::FilterModel;
 use super::dmakf::DmAkf;
 use super::filter::{FilterKind, KalmanError, TipEstimate, TipFilter};
 use super::gdm::Gdm;
+use super::gmakf::GmAkf;
 use super::guard::Guarded;
 use super::sskf::Sskf;
 use super::tvkf::Tvkf;
@@ -51,6 +52,16 @@ pub fn build_from_model(
             model,
             config.walk_per_sample(),
             config.dummy_per_sample(),
+        )?),
+        // No model-error forces for the GM-AKF: on every DOF (rotations included) they
+        // dominate its innovation at any ratio the other filters use (1e-3: NIS 0.03, band
+        // NRMSE 14 % against 0.92 and 7.7 % without them; docs/accuracy.md); the mismatch is
+        // left to the force state.
+        FilterKind::GmAkf => Box::new(GmAkf::new(
+            model,
+            config.force_sigma_n,
+            config.force_bandwidth_hz,
+            0.0,
         )?),
     };
     Ok(Box::new(Guarded::new(
