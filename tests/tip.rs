@@ -47,9 +47,9 @@ fn tip_filter_steps_allocate_nothing() {
     });
     assert_eq!(
         allocs, 0,
-        "allocations on the live tip path (truth sample + step/skip of sskf, tvkf, gdm, dm-akf, gm-akf)"
+        "allocations on the live tip path (truth sample + step/skip of sskf, tvkf, gdm, dm-akf, gm-akf, gm-akf-adaptive)"
     );
     // Every filter kind × (3000 − 4 NaN samples) estimates, all finite.
-    assert_eq!(FilterKind::ALL.len(), 5);
-    assert_eq!(checked, 5 * (3000 - 4));
+    assert_eq!(FilterKind::ALL.len(), 6);
+    assert_eq!(checked, 6 * (3000 - 4));
 }

@@ -12,6 +12,7 @@ use super::dmakf::DmAkf;
 use super::filter::{FilterKind, KalmanError, TipEstimate, TipFilter};
 use super::gdm::Gdm;
 use super::gmakf::GmAkf;
+use super::gmakf_adaptive::GmAkfAdaptive;
 use super::guard::Guarded;
 use super::sskf::Sskf;
 use super::tvkf::Tvkf;
@@ -62,6 +63,12 @@ pub fn build_from_model(
             config.force_sigma_n,
             config.force_bandwidth_hz,
             0.0,
+        )?),
+        FilterKind::GmAkfAdaptive => Box::new(GmAkfAdaptive::new(
+            model,
+            config.force_sigma_n,
+            config.force_bandwidth_hz,
+            config.force_adapt_s,
         )?),
     };
     Ok(Box::new(Guarded::new(

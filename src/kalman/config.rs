@@ -10,7 +10,7 @@ use crate::model::Preset;
 /// ```toml
 /// [tip]
 /// preset = "blade-1m-tip"   # lab-beam | blade-1m | blade-1m-tip | smd-2dof
-/// filter = "sskf"           # sskf | tvkf | gdm | dm-akf | gm-akf
+/// filter = "sskf"           # sskf | tvkf | gdm | dm-akf | gm-akf | gm-akf-adaptive
 /// rate_hz = 1000.0          # sample rate, 1 Hz – 50 kHz
 /// force_psd_n2_per_hz = 2e-3            # unknown force: one-sided white PSD, N²/Hz (> 0)
 /// accel_noise_mps2_per_rthz = 0.0268     # accelerometer noise density, m/s²/√Hz (> 0)
@@ -23,6 +23,7 @@ use crate::model::Preset;
 /// dummy_sigma_m_rts = 3.16e-2            # DM-AKF dummy-deflection noise, m·√s
 /// force_sigma_n = 0.707                  # GM-AKF stationary force σ, N
 /// force_bandwidth_hz = 50.0              # GM-AKF force bandwidth (Butterworth corner), Hz
+/// force_adapt_s = 0.1                    # gm-akf-adaptive: innovation-power time constant, s
 /// input_hold = "zoh"        # the force between samples: zoh (held) | foh (linear)
 /// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
 /// guard_deflection_m = 10.0 # an estimate beyond this (or non-finite) resets the filter
@@ -72,6 +73,10 @@ pub struct TipFilterConfig {
     /// GM-AKF: the force's bandwidth, Hz (0 < f_u < f_s/2): the corner of its Butterworth
     /// shaping filter. Default 50 Hz: the top of the simulator's excitation band.
     pub force_bandwidth_hz: f64,
+    /// GM-AKF-adaptive: time constant of the exponentially weighted innovation power that
+    /// selects the force level from the bank ([`crate::kalman::gmakf_adaptive`]), seconds
+    /// (> 0; per sample α = 1 − e^{−1/(τ f_s)}: rate-free). Default 0.1 s.
+    pub force_adapt_s: f64,
     /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
     /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
     pub hp_cutoff_hz: Option<f64>,
@@ -117,6 +122,7 @@ impl Default for TipFilterConfig {
             dummy_sigma_m_rts: 3.16e-2,
             force_sigma_n: 0.707,
             force_bandwidth_hz: 50.0,
+            force_adapt_s: 0.1,
             hp_cutoff_hz: None,
             input_hold: crate::model::InputHold::Zoh,
             full_scale_mps2: 2000.0,
@@ -145,6 +151,8 @@ pub struct Tuning {
     pub force_sigma_n: f64,
     /// `force_bandwidth_hz`.
     pub force_bandwidth_hz: f64,
+    /// `force_adapt_s`.
+    pub force_adapt_s: f64,
 }
 
 impl Default for Tuning {
@@ -162,6 +170,7 @@ impl Tuning {
         c.dummy_sigma_m_rts = self.dummy_sigma_m_rts;
         c.force_sigma_n = self.force_sigma_n;
         c.force_bandwidth_hz = self.force_bandwidth_hz;
+        c.force_adapt_s = self.force_adapt_s;
     }
 }
 
@@ -220,6 +229,7 @@ impl TipFilterConfig {
             dummy_sigma_m_rts: self.dummy_sigma_m_rts,
             force_sigma_n: self.force_sigma_n,
             force_bandwidth_hz: self.force_bandwidth_hz,
+            force_adapt_s: self.force_adapt_s,
         }
     }
 
@@ -352,8 +362,13 @@ impl TipFilterConfig {
                 "force_bandwidth_hz",
                 self.force_bandwidth_hz,
                 self.force_bandwidth_hz > 0.0
-                    && (self.filter != FilterKind::GmAkf
+                    && (!matches!(self.filter, FilterKind::GmAkf | FilterKind::GmAkfAdaptive)
                         || self.force_bandwidth_hz < 0.5 * self.rate_hz),
+            ),
+            (
+                "force_adapt_s",
+                self.force_adapt_s,
+                self.force_adapt_s > 0.0,
             ),
             (
                 "model_error_ratio",

@@ -88,8 +88,8 @@ pub enum KalmanError {
         /// The feedthrough.
         d: f64,
     },
-    /// The filter name is not sskf, tvkf, gdm, dm-akf or gm-akf.
-    #[error("unknown filter (expected sskf, tvkf, gdm, dm-akf or gm-akf)")]
+    /// The filter name is not sskf, tvkf, gdm, dm-akf, gm-akf or gm-akf-adaptive.
+    #[error("unknown filter (expected sskf, tvkf, gdm, dm-akf, gm-akf or gm-akf-adaptive)")]
     UnknownFilter,
 }
 
@@ -172,16 +172,19 @@ pub enum FilterKind {
     DmAkf,
     /// Augmented filter with a band-limited (Gauss–Markov) force, discretised jointly.
     GmAkf,
+    /// GM-AKF with its force level chosen per sample from a bank by covariance matching.
+    GmAkfAdaptive,
 }
 
 impl FilterKind {
     /// All kinds.
-    pub const ALL: [FilterKind; 5] = [
+    pub const ALL: [FilterKind; 6] = [
         FilterKind::Sskf,
         FilterKind::Tvkf,
         FilterKind::Gdm,
         FilterKind::DmAkf,
         FilterKind::GmAkf,
+        FilterKind::GmAkfAdaptive,
     ];
 
     /// The name used on the command line and in TOML.
@@ -193,6 +196,7 @@ impl FilterKind {
             FilterKind::Gdm => "gdm",
             FilterKind::DmAkf => "dm-akf",
             FilterKind::GmAkf => "gm-akf",
+            FilterKind::GmAkfAdaptive => "gm-akf-adaptive",
         }
     }
 }

@@ -22,19 +22,19 @@ use crate::model::GaussMarkovModel;
 #[derive(Debug, Clone)]
 pub struct GmAkf {
     /// Φ(I − Kh).
-    phi_cl: DMatrix<f64>,
+    pub(super) phi_cl: DMatrix<f64>,
     /// ΦK.
-    gamma: DVector<f64>,
-    phi: DMatrix<f64>,
-    h: DVector<f64>,
+    pub(super) gamma: DVector<f64>,
+    pub(super) phi: DMatrix<f64>,
+    pub(super) h: DVector<f64>,
     k: DVector<f64>,
-    d_a: DVector<f64>,
-    v_a: DVector<f64>,
-    d_k: f64,
-    v_k: f64,
+    pub(super) d_a: DVector<f64>,
+    pub(super) v_a: DVector<f64>,
+    pub(super) d_k: f64,
+    pub(super) v_k: f64,
     /// The innovation's steady-state variance hP⁻hᵀ + σ_v², (m/s²)².
-    s_acc: f64,
-    sigma_m: f64,
+    pub(super) s_acc: f64,
+    pub(super) sigma_m: f64,
     /// Stationary force σ of the model and the posterior force σ, N.
     force_sigma: (f64, f64),
     residual: f64,

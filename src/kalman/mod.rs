@@ -1,12 +1,13 @@
 //! Kalman filters for blade-tip deflection from one accelerometer with an unknown input force.
 //!
-//! Five filters share the [`TipFilter`] trait and are built from a [`TipFilterConfig`]
+//! Six filters share the [`TipFilter`] trait and are built from a [`TipFilterConfig`]
 //! (the `[tip]` section of `hubwatch.toml`) by [`build`]:
 //! [`Sskf`] (steady-state, DARE gain, drift-free), [`Tvkf`] (time-varying, Joseph form),
 //! [`Gdm`] (joint input-state inversion with a drift-control high-pass; refuses
 //! non-minimum-phase pairs) and [`DmAkf`] (augmented force state plus a dummy displacement
 //! measurement: real time, no high-pass) and [`GmAkf`] (a band-limited Gauss–Markov force
-//! state discretised jointly with the beam: no hold, no dummy).
+//! state discretised jointly with the beam: no hold, no dummy), and [`GmAkfAdaptive`] (a bank
+//! of GM-AKF gains over force levels, one chosen per sample by innovation covariance matching).
 //! A step takes one acceleration sample (m/s²) and allocates nothing; a non-finite sample is
 //! rejected with [`KalmanError::NonFiniteSample`], counted, and leaves the state untouched, and
 //! so is a finite one beyond the accelerometer's full scale ([`KalmanError::OutOfRange`]); an
@@ -43,6 +44,7 @@ pub mod dmakf;
 pub mod filter;
 pub mod gdm;
 pub mod gmakf;
+pub mod gmakf_adaptive;
 pub mod guard;
 pub mod live_score;
 pub mod metrics;
@@ -60,6 +62,7 @@ pub use dmakf::DmAkf;
 pub use filter::{FilterCounters, FilterKind, KalmanError, TipEstimate, TipFilter};
 pub use gdm::Gdm;
 pub use gmakf::GmAkf;
+pub use gmakf_adaptive::GmAkfAdaptive;
 pub use guard::Guarded;
 pub use sskf::Sskf;
 pub use tvkf::Tvkf;

@@ -331,17 +331,20 @@ pub enum Variant {
     DmAkf,
     /// Augmented filter with a band-limited (Gauss–Markov) force (real time).
     GmAkf,
+    /// GM-AKF with its force level chosen per sample from a bank (real time).
+    GmAkfAdaptive,
 }
 
 impl Variant {
     /// Every variant, in table order.
-    pub const ALL: [Variant; 6] = [
+    pub const ALL: [Variant; 7] = [
         Variant::Sskf,
         Variant::Tvkf,
         Variant::Gdm,
         Variant::GdmOffline,
         Variant::DmAkf,
         Variant::GmAkf,
+        Variant::GmAkfAdaptive,
     ];
 
     /// The name used in tables and figure file names.
@@ -354,6 +357,7 @@ impl Variant {
             Variant::GdmOffline => "gdm-offline",
             Variant::DmAkf => "dm-akf",
             Variant::GmAkf => "gm-akf",
+            Variant::GmAkfAdaptive => "gm-akf-adaptive",
         }
     }
 
@@ -365,6 +369,7 @@ impl Variant {
             Variant::Gdm | Variant::GdmOffline => FilterKind::Gdm,
             Variant::DmAkf => FilterKind::DmAkf,
             Variant::GmAkf => FilterKind::GmAkf,
+            Variant::GmAkfAdaptive => FilterKind::GmAkfAdaptive,
         };
         case.hp_cutoff_hz = if self == Variant::GdmOffline {
             Some(0.0)

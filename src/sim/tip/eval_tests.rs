@@ -232,6 +232,7 @@ fn the_live_default_at_the_live_rate_holds_its_targets_over_seeds_one_to_eight()
         FilterKind::Gdm => Variant::Gdm,
         FilterKind::DmAkf => Variant::DmAkf,
         FilterKind::GmAkf => Variant::GmAkf,
+        FilterKind::GmAkfAdaptive => Variant::GmAkfAdaptive,
     };
     holds_at_rate(&cfg, variant, cfg.stream.accel_rate_hz, LIVE_ACHIEVED);
 }

@@ -142,6 +142,7 @@ fn axes(
                 Variant::GdmOffline,
                 Variant::DmAkf,
                 Variant::GmAkf,
+                Variant::GmAkfAdaptive,
             ],
             &[5.0],
         )
@@ -268,6 +269,7 @@ pub fn fastest_steps(report: &MatrixReport) -> Vec<(Variant, f64)> {
         Variant::Gdm,
         Variant::DmAkf,
         Variant::GmAkf,
+        Variant::GmAkfAdaptive,
     ]
     .iter()
     .filter_map(|&v| {

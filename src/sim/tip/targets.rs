@@ -137,12 +137,13 @@ pub const TARGETS: [Target; 10] = [
 ];
 
 /// The variants a target check reports (the offline TVKF equals the SSKF).
-pub const TARGET_VARIANTS: [Variant; 5] = [
+pub const TARGET_VARIANTS: [Variant; 6] = [
     Variant::Sskf,
     Variant::Gdm,
     Variant::GdmOffline,
     Variant::DmAkf,
     Variant::GmAkf,
+    Variant::GmAkfAdaptive,
 ];
 
 /// Mean, spread (sample standard deviation) and range of one score over the seeds.
