@@ -144,6 +144,7 @@ impl Config {
             2.5e4,
             "Hz",
         )?;
+        range("tip.force_adapt_s", t.force_adapt_s, 1e-4, 1e4, "s")?;
         range("tip.model_error_ratio", t.model_error_ratio, 0.0, 10.0, "")
     }
 

@@ -23,7 +23,7 @@ use crate::model::Preset;
 /// dummy_sigma_m_rts = 3.16e-2            # DM-AKF dummy-deflection noise, m·√s
 /// force_sigma_n = 0.707                  # GM-AKF stationary force σ, N
 /// force_bandwidth_hz = 50.0              # GM-AKF force bandwidth (Butterworth corner), Hz
-/// force_adapt_s = 0.1                    # gm-akf-adaptive: innovation-power time constant, s
+/// force_adapt_s = 0.003                  # gm-akf-adaptive: innovation-power time constant, s
 /// input_hold = "zoh"        # the force between samples: zoh (held) | foh (linear)
 /// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
 /// guard_deflection_m = 10.0 # an estimate beyond this (or non-finite) resets the filter
@@ -75,7 +75,9 @@ pub struct TipFilterConfig {
     pub force_bandwidth_hz: f64,
     /// GM-AKF-adaptive: time constant of the exponentially weighted innovation power that
     /// selects the force level from the bank ([`crate::kalman::gmakf_adaptive`]), seconds
-    /// (> 0; per sample α = 1 − e^{−1/(τ f_s)}: rate-free). Default 0.1 s.
+    /// (> 0; per sample α = 1 − e^{−1/(τ f_s)}: rate-free). Default 3 ms: shorter than the
+    /// simulator's 8 ms pulses, so the level rises within a pulse (0.01, 0.03, 0.1, 1 s scored
+    /// worse; docs/accuracy.md, "An adaptive force level").
     pub force_adapt_s: f64,
     /// GDM drift-control high-pass cut-off, Hz (default f1/10; 0 turns it off, which only
     /// suits offline use where a zero-phase high-pass follows: the raw inverse random-walks).
@@ -122,7 +124,7 @@ impl Default for TipFilterConfig {
             dummy_sigma_m_rts: 3.16e-2,
             force_sigma_n: 0.707,
             force_bandwidth_hz: 50.0,
-            force_adapt_s: 0.1,
+            force_adapt_s: 0.003,
             hp_cutoff_hz: None,
             input_hold: crate::model::InputHold::Zoh,
             full_scale_mps2: 2000.0,

@@ -21,17 +21,16 @@ use super::filter::{
 use super::gmakf::GmAkf;
 
 /// The bank's force levels relative to the configured `force_sigma_n`: a half-decade log
-/// grid from 1/√10 to 10√10 (0.22 – 22 N at the default 0.707 N).
-pub const BANK_RATIOS: [f64; 5] = [
-    0.316_227_766_016_837_94,
-    1.0,
-    3.162_277_660_168_379_5,
-    10.0,
-    31.622_776_601_683_793,
-];
+/// grid from 1 to 10√10 (0.707 – 22.4 N at the default 0.707 N; a member at 100× failed the
+/// DARE residual bound, 1.05e-9 > 1e-9, at 1 kHz). The configured level is the
+/// floor: a grid reaching down to 1/√10 let the chirp sit at 0.22 N half of the time (its
+/// innovations cannot tell 0.22 from 0.707 N: S differs by 11 % at 10 kHz), which made σ too
+/// narrow (2σ coverage 83–86 %) and the estimate smaller (band NRMSE 10–12 %);
+/// docs/accuracy.md, "An adaptive force level".
+pub const BANK_RATIOS: [f64; 4] = [1.0, 3.162_277_660_168_379_5, 10.0, 31.622_776_601_683_793];
 
 /// The member a (re)started filter uses: ratio 1, the configured `force_sigma_n`.
-const START: usize = 1;
+const START: usize = 0;
 
 /// One bank member: what a GM-AKF of that σ_F applies per sample.
 #[derive(Debug, Clone)]

@@ -95,17 +95,19 @@ fn each_bank_member_is_the_gm_akf_of_its_force_level() {
         }
     }
     // σ_v² is the floor of every S_i; the top member sees much more than the sensor noise.
-    assert!(vars[0] > SIGMA_V * SIGMA_V && vars[4] > 2.0 * vars[0], "{vars:?}");
+    assert!(vars[0] > SIGMA_V * SIGMA_V && vars[3] > 2.0 * vars[0], "{vars:?}");
+    // A new filter starts on the configured level.
+    assert_eq!(f.selected(), (0, c.force_sigma_n));
 }
 
-/// Truth drawn from member 3's model (σ_F = 10 × 0.707 N): starting at member 1, the filter
-/// moves to member 3 and then stays there, and its innovations are consistent (NIS = 1;
+/// Truth drawn from member 2's model (σ_F = 10 × 0.707 N): starting at member 0, the filter
+/// moves to member 2 and then stays there, and its innovations are consistent (NIS = 1;
 /// χ²(1) has mean 1, variance 2: 4σ of the mean of 100 000 samples is ±0.018).
 #[test]
 fn a_truth_of_one_member_is_tracked_by_that_member_with_nis_one() {
     let (c, model) = setup();
     let mut f = GmAkfAdaptive::new(&model, c.force_sigma_n, c.force_bandwidth_hz, 0.1).unwrap();
-    let level = c.force_sigma_n * BANK_RATIOS[3];
+    let level = c.force_sigma_n * BANK_RATIOS[2];
     let mut truth = Truth::new(&c, 5);
     for _ in 0..20_000 {
         truth.sample(level); // stationary truth before the filter starts
@@ -117,19 +119,19 @@ fn a_truth_of_one_member_is_tracked_by_that_member_with_nis_one() {
         let e = f.step(y).unwrap();
         if k >= settle {
             nis += e.innovation_mps2 * e.innovation_mps2 / e.innovation_var;
-            on_member += usize::from(f.selected().0 == 3);
+            on_member += usize::from(f.selected().0 == 2);
         }
     }
     let nis = nis / n as f64;
     let share = on_member as f64 / n as f64;
-    assert!(share >= 0.95, "on member 3 for {share} of the samples");
+    assert!(share >= 0.95, "on member 2 for {share} of the samples");
     assert!(
         (nis - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(),
-        "NIS {nis} (on member 3 for {share})"
+        "NIS {nis} (on member 2 for {share})"
     );
 }
 
-/// A step of the truth's force level from member 0's (0.22 N) to member 3's (7.07 N): the
+/// A step of the truth's force level from member 0's (0.707 N) to member 3's (22.4 N): the
 /// selection sits at member 0 before the step and at member 3 after it, within a few time
 /// constants (τ = 0.1 s).
 #[test]
@@ -159,8 +161,8 @@ fn a_step_in_the_force_level_moves_the_selection_to_the_right_member() {
     };
     let before = count(&mut f, &mut truth, lo, 0);
     let after = count(&mut f, &mut truth, hi, 3);
-    assert!(before >= 0.95, "at 0.22 N on member 0 for {before}");
-    assert!(after >= 0.95, "at 7.07 N on member 3 for {after}");
+    assert!(before >= 0.95, "at 0.707 N on member 0 for {before}");
+    assert!(after >= 0.95, "at 22.4 N on member 3 for {after}");
     assert!(f.switches() >= 1);
 }
 
@@ -180,4 +182,50 @@ fn a_bad_force_adapt_s_is_refused_by_name() {
     let c: TipFilterConfig =
         toml::from_str("filter = \"gm-akf-adaptive\"\nforce_adapt_s = 0.25").unwrap();
     assert_eq!((c.filter, c.force_adapt_s), (FilterKind::GmAkfAdaptive, 0.25));
+}
+
+/// What the selection does on the science truths (mismatched, 10 kHz, seed 1, the embedded
+/// `[tip]`): on the chirp (constant level) it stays on the configured member nearly all the
+/// time; on the impulse chain it rises during the pulses (8 ms) and returns between them.
+/// The shares are printed (`--nocapture`) for docs/accuracy.md.
+#[test]
+fn the_selection_follows_the_pulses_and_stays_put_on_the_chirp() {
+    use crate::sim::tip::ExcitationKind;
+    use crate::sim::tip::eval::{Case, prepare};
+    use crate::sim::tip::matrix::{noise_pct_at, oversample_at};
+    let cfg = crate::config::Config::load(None).unwrap();
+    let mut shares = Vec::new();
+    for ex in [ExcitationKind::Chirp, ExcitationKind::Impulses] {
+        let mut case = Case::science(ex, FilterKind::GmAkfAdaptive, false);
+        case.rate_hz = 10_000.0;
+        case.noise_pct = noise_pct_at(5.0, case.rate_hz);
+        case.oversample = oversample_at(10, case.rate_hz);
+        case.tuning = cfg.tip.tuning();
+        let p = prepare(&case).unwrap();
+        let c = &p.filter_config;
+        let mut f = GmAkfAdaptive::new(
+            &p.model,
+            c.force_sigma_n,
+            c.force_bandwidth_hz,
+            c.force_adapt_s,
+        )
+        .unwrap();
+        let mut share = [0usize; BANK_RATIOS.len()];
+        for &y in &p.truth.accel_mps2 {
+            f.step(y).unwrap();
+            share[f.selected().0] += 1;
+        }
+        let n = p.truth.accel_mps2.len() as f64;
+        let share: Vec<f64> = share.iter().map(|&k| k as f64 / n).collect();
+        let vars: Vec<f64> = f.bank_innovation_vars().collect();
+        println!(
+            "{ex:?}: τ {} s, S {vars:.3?}, share {share:.4?}, switches {}",
+            c.force_adapt_s,
+            f.switches()
+        );
+        shares.push(share);
+    }
+    assert!(shares[0][0] >= 0.9, "chirp: {:?}", shares[0]);
+    assert!(shares[1][0] >= 0.5, "impulses: {:?}", shares[1]);
+    assert!(shares[1][2..].iter().sum::<f64>() > 0.0, "impulses: {:?}", shares[1]);
 }
