@@ -43,8 +43,7 @@ impl Truth {
         let cm = ContinuousModel::from_second_order(&sys).unwrap();
         let gm = GaussMarkovModel::new(&cm, 1.0, c.force_bandwidth_hz, 0.0).unwrap();
         let (phi, q) = gm.discretise(RATE).unwrap();
-        let scale =
-            DMatrix::from_diagonal(&q.diagonal().map(|v| v.max(f64::MIN_POSITIVE).sqrt()));
+        let scale = DMatrix::from_diagonal(&q.diagonal().map(|v| v.max(f64::MIN_POSITIVE).sqrt()));
         let scale_inv = DMatrix::from_diagonal(&scale.diagonal().map(|v| 1.0 / v));
         let eig = (&scale_inv * &q * &scale_inv).symmetric_eigen();
         let l = &scale
@@ -87,15 +86,28 @@ fn each_bank_member_is_the_gm_akf_of_its_force_level() {
         let g = GmAkf::new(&model, s, c.force_bandwidth_hz, 0.0).unwrap();
         let (k, kb) = (g.gain().unwrap(), f.member_gain(i).unwrap());
         let rel = (k - kb).norm() / k.norm();
-        assert!(rel <= 1e-12, "member {i} (σ_F {s} N): gain differs by {rel:e}");
-        assert!((var - g.s_acc).abs() <= 1e-12 * var, "member {i}: S {var} vs {}", g.s_acc);
+        assert!(
+            rel <= 1e-12,
+            "member {i} (σ_F {s} N): gain differs by {rel:e}"
+        );
+        assert!(
+            (var - g.s_acc).abs() <= 1e-12 * var,
+            "member {i}: S {var} vs {}",
+            g.s_acc
+        );
         // The bank is ordered: a larger force level predicts a larger innovation.
         if i > 0 {
-            assert!(var > vars[i - 1], "S not increasing at member {i}: {vars:?}");
+            assert!(
+                var > vars[i - 1],
+                "S not increasing at member {i}: {vars:?}"
+            );
         }
     }
     // σ_v² is the floor of every S_i; the top member sees much more than the sensor noise.
-    assert!(vars[0] > SIGMA_V * SIGMA_V && vars[3] > 2.0 * vars[0], "{vars:?}");
+    assert!(
+        vars[0] > SIGMA_V * SIGMA_V && vars[3] > 2.0 * vars[0],
+        "{vars:?}"
+    );
     // A new filter starts on the configured level.
     assert_eq!(f.selected(), (0, c.force_sigma_n));
 }
@@ -181,7 +193,10 @@ fn a_bad_force_adapt_s_is_refused_by_name() {
     }
     let c: TipFilterConfig =
         toml::from_str("filter = \"gm-akf-adaptive\"\nforce_adapt_s = 0.25").unwrap();
-    assert_eq!((c.filter, c.force_adapt_s), (FilterKind::GmAkfAdaptive, 0.25));
+    assert_eq!(
+        (c.filter, c.force_adapt_s),
+        (FilterKind::GmAkfAdaptive, 0.25)
+    );
 }
 
 /// What the selection does on the science truths (mismatched, 10 kHz, seed 1, the embedded
@@ -226,7 +241,15 @@ fn the_selection_on_the_science_truths_at_ten_khz() {
         );
         shares.push(share);
     }
-    assert!(shares[0][0] >= 0.6 && shares[0][3] == 0.0, "chirp: {:?}", shares[0]);
+    assert!(
+        shares[0][0] >= 0.6 && shares[0][3] == 0.0,
+        "chirp: {:?}",
+        shares[0]
+    );
     assert!(shares[1][0] >= 0.8, "impulses: {:?}", shares[1]);
-    assert!(shares[1][2..].iter().sum::<f64>() > 0.0, "impulses: {:?}", shares[1]);
+    assert!(
+        shares[1][2..].iter().sum::<f64>() > 0.0,
+        "impulses: {:?}",
+        shares[1]
+    );
 }

@@ -131,6 +131,39 @@ const ACHIEVED: &[(&str, Variant, usize, f64)] = &[
     ("impulse NRMSE, mismatched", Variant::GmAkf, 0, 3.00),
     ("chirp 2σ coverage, mismatched", Variant::GmAkf, 8, 0.0),
     ("impulse 2σ coverage, mismatched", Variant::GmAkf, 0, 1.08),
+    // gm-akf-adaptive (τ = 3 ms): the 1 kHz pass of
+    // `hubwatch eval tip --quick --seeds 1-8 --rates 1000,10000,50000` (docs/accuracy.md,
+    // "An adaptive force level").
+    ("chirp peak, matched", Variant::GmAkfAdaptive, 0, 0.75),
+    ("chirp peak, mismatched", Variant::GmAkfAdaptive, 7, 0.0),
+    (
+        "impulse event median peak, matched",
+        Variant::GmAkfAdaptive,
+        0,
+        40.00,
+    ),
+    (
+        "impulse event median peak, mismatched",
+        Variant::GmAkfAdaptive,
+        8,
+        0.0,
+    ),
+    ("chirp NRMSE, matched", Variant::GmAkfAdaptive, 0, 13.30),
+    ("chirp NRMSE, mismatched", Variant::GmAkfAdaptive, 0, 4.22),
+    ("impulse NRMSE, matched", Variant::GmAkfAdaptive, 0, 15.70),
+    ("impulse NRMSE, mismatched", Variant::GmAkfAdaptive, 1, 1.17),
+    (
+        "chirp 2σ coverage, mismatched",
+        Variant::GmAkfAdaptive,
+        8,
+        0.0,
+    ),
+    (
+        "impulse 2σ coverage, mismatched",
+        Variant::GmAkfAdaptive,
+        0,
+        2.60,
+    ),
 ];
 
 #[test]
