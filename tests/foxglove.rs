@@ -4,7 +4,9 @@
 //! and decodes every message with the ROS 2 CDR decoder of `mcap-ros2-support` from the
 //! advertised schema. The decoded tip estimates must equal, field for field, what `hubwatch echo
 //! --json` printed for the same `seq`. The second test runs the bridge as the set's optional
-//! process (`foxglove.enabled = true`).
+//! process (`foxglove.enabled = true`); the others: a port in use does not stop the set, and
+//! what the SDK drops for a stalled client (a raw `tungstenite` client that never reads) is
+//! reported.
 //!
 //! Needs a Python with `websockets`, `mcap` and `mcap-ros2-support` (`.venv`, installed by
 //! `.ci/run`); without one the tests say why and pass, unless `HUBWATCH_REQUIRE_PYTHON=1` (CI).
@@ -345,4 +347,104 @@ fn a_port_in_use_does_not_stop_the_set_and_the_bridge_serves_once_it_is_free() {
     let fox = proc(&summary, "foxglove");
     assert_eq!(fox["restarts"], 0, "the port in use cost restarts: {fox}");
     assert_eq!(proc(&summary, "estimator")["restarts"], 0);
+}
+
+/// A viewer that subscribes to every advertised channel and then never reads (a stalled
+/// network), with a 4 KiB receive buffer so the kernel stops absorbing for it quickly.
+fn stalled_viewer(port: u16) -> tungstenite::WebSocket<std::net::TcpStream> {
+    use std::os::fd::AsRawFd;
+    use tungstenite::client::IntoClientRequest;
+    let url = format!("ws://127.0.0.1:{port}");
+    let mut req = url.as_str().into_client_request().unwrap();
+    req.headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let tcp = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    let small: libc::c_int = 4096;
+    // SAFETY: setsockopt on our own socket with a c_int option value of the size given.
+    let r = unsafe {
+        libc::setsockopt(
+            tcp.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_RCVBUF,
+            (&small as *const libc::c_int).cast(),
+            std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+        )
+    };
+    assert_eq!(r, 0, "SO_RCVBUF");
+    let (mut ws, _) = tungstenite::client(req, tcp).unwrap();
+    loop {
+        let tungstenite::Message::Text(t) = ws.read().unwrap() else {
+            continue;
+        };
+        let v: Value = serde_json::from_str(t.as_str()).unwrap();
+        if v["op"] != "advertise" {
+            continue;
+        }
+        let subs: Vec<Value> = v["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .enumerate()
+            .map(|(i, c)| serde_json::json!({"id": i + 1, "channelId": c["id"]}))
+            .collect();
+        let msg = serde_json::json!({"op": "subscribe", "subscriptions": subs});
+        ws.send(tungstenite::Message::text(msg.to_string()))
+            .unwrap();
+        return ws;
+    }
+}
+
+#[test]
+fn what_the_sdk_drops_for_a_stalled_client_is_reported() {
+    let _one = serial();
+    let p = TestPrefix::new();
+    let s = Scratch::new();
+    // 10 kHz so the stalled client's buffers fill within seconds; a small outbox.
+    let fast = LIGHT.replace("accel_rate_hz = 1000.0", "accel_rate_hz = 10000.0");
+    let (mut set, _) = up_on(&p, &s, &fast, &["--duration", "120"]);
+    wait_for_set(&p, &mut set);
+    let cfg = s.file("bridge.toml", "[foxglove]\nclient_backlog = 64\n");
+    let cfg = cfg.to_str().unwrap();
+    let args = [
+        "foxglove",
+        "--config",
+        cfg,
+        "--listen",
+        "127.0.0.1:0",
+        "--accel-decimate",
+        "1",
+        "--json",
+    ];
+    let mut bridge = Launcher::spawn(hubwatch(&p, &s, &args));
+    let mut port = None;
+    assert!(
+        wait_until(EVENT, || {
+            port = port_in(&bridge.stderr());
+            port.is_some()
+        }),
+        "the bridge did not say where it listens:\n{}",
+        bridge.dump()
+    );
+    let ws = stalled_viewer(port.unwrap());
+    assert!(
+        wait_until(EVENT, || bridge.stderr().contains("falls behind")),
+        "the bridge never said the SDK dropped messages for the stalled client:\n{}",
+        bridge.dump()
+    );
+    drop(ws);
+    bridge.signal(libc::SIGINT);
+    assert!(
+        bridge.wait(EVENT).is_some_and(|s| s.success()),
+        "{}",
+        bridge.dump()
+    );
+    let report: Value = serde_json::from_str(&bridge.stdout()).expect("the --json report");
+    assert!(
+        report["client_overflows"].as_u64().is_some_and(|n| n >= 1),
+        "{report}"
+    );
+    // The bridge itself kept up: what it lost before the SDK is counted apart, and is 0.
+    assert_eq!(report["total"]["lost"], 0, "{report}");
+    set.signal(libc::SIGINT);
+    assert!(set.wait(EVENT).is_some(), "{}", set.dump());
 }
