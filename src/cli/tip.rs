@@ -152,7 +152,7 @@ pub struct EstimateArgs {
     /// Model preset.
     #[arg(long, default_value = "blade-1m-tip")]
     pub preset: Preset,
-    /// Filter: sskf, tvkf, gdm (alias aug), dm-akf, gm-akf.
+    /// Filter: sskf, tvkf, gdm (alias aug), dm-akf, gm-akf, gm-akf-adaptive.
     #[arg(long, default_value = "sskf")]
     pub filter: FilterKind,
     /// Sample rate of the input, Hz.

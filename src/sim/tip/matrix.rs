@@ -260,7 +260,7 @@ pub fn run_matrix_with(
     })
 }
 
-/// The fastest step per variant over the matrix (sskf, tvkf, gdm, dm-akf, gm-akf), ns.
+/// The fastest step per variant over the matrix (sskf, tvkf, gdm, dm-akf, gm-akf, gm-akf-adaptive), ns.
 #[must_use]
 pub fn fastest_steps(report: &MatrixReport) -> Vec<(Variant, f64)> {
     [
