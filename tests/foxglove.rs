@@ -132,16 +132,7 @@ fn a_websockets_client_decodes_the_bridges_cdr_and_its_deflection_equals_echo_js
         "--json",
     ];
     let mut bridge = Launcher::spawn(hubwatch(&p, &s, &args));
-    let mut port = None;
-    assert!(
-        wait_until(EVENT, || {
-            port = port_in(&bridge.stderr());
-            port.is_some()
-        }),
-        "the bridge did not say where it listens:\n{}",
-        bridge.dump()
-    );
-    let port = port.unwrap();
+    let port = listening_port(&bridge, "the bridge");
     let topics = [
         "/hubwatch/tip",
         "/hubwatch/bolts",
@@ -276,16 +267,8 @@ fn the_bridge_runs_as_the_sets_optional_process_with_a_heartbeat() {
     let s = Scratch::new();
     let cfg = format!("{LIGHT}\n[foxglove]\nenabled = true\nlisten = \"127.0.0.1:0\"\n");
     let (mut set, sum) = up_on(&p, &s, &cfg, &["--duration", "120"]);
-    let mut port = None;
-    assert!(
-        wait_until(EVENT, || {
-            port = port_in(&set.stderr());
-            port.is_some()
-        }),
-        "the set's foxglove process did not start:\n{}",
-        set.dump()
-    );
-    let mut py_client = client(&py, port.unwrap(), "2", &["/hubwatch/tip"]);
+    let port = listening_port(&set, "the set's foxglove process");
+    let mut py_client = client(&py, port, "2", &["/hubwatch/tip"]);
     let status = py_client.wait(EVENT);
     assert!(
         status.is_some_and(|s| s.success()),
@@ -326,16 +309,8 @@ fn a_port_in_use_does_not_stop_the_set_and_the_bridge_serves_once_it_is_free() {
         set.dump()
     );
     drop(holder);
-    let mut served = None;
-    assert!(
-        wait_until(EVENT, || {
-            served = port_in(&set.stderr());
-            served.is_some()
-        }),
-        "the bridge did not bind the freed port:\n{}",
-        set.dump()
-    );
-    assert_eq!(served, Some(port));
+    let served = listening_port(&set, "the bridge, once its port was freed,");
+    assert_eq!(served, port);
     assert!(
         std::net::TcpStream::connect(("127.0.0.1", port)).is_ok(),
         "nothing listens on {port}"
@@ -353,11 +328,6 @@ fn a_port_in_use_does_not_stop_the_set_and_the_bridge_serves_once_it_is_free() {
 /// network), with a 4 KiB receive buffer so the kernel stops absorbing for it quickly.
 fn stalled_viewer(port: u16) -> tungstenite::WebSocket<std::net::TcpStream> {
     use std::os::fd::AsRawFd;
-    use tungstenite::client::IntoClientRequest;
-    let url = format!("ws://127.0.0.1:{port}");
-    let mut req = url.as_str().into_client_request().unwrap();
-    req.headers_mut()
-        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
     let tcp = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
     let small: libc::c_int = 4096;
     // SAFETY: setsockopt on our own socket with a c_int option value of the size given.
@@ -371,27 +341,21 @@ fn stalled_viewer(port: u16) -> tungstenite::WebSocket<std::net::TcpStream> {
         )
     };
     assert_eq!(r, 0, "SO_RCVBUF");
-    let (mut ws, _) = tungstenite::client(req, tcp).unwrap();
-    loop {
-        let tungstenite::Message::Text(t) = ws.read().unwrap() else {
-            continue;
-        };
-        let v: Value = serde_json::from_str(t.as_str()).unwrap();
-        if v["op"] != "advertise" {
-            continue;
-        }
-        let subs: Vec<Value> = v["channels"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .enumerate()
-            .map(|(i, c)| serde_json::json!({"id": i + 1, "channelId": c["id"]}))
-            .collect();
-        let msg = serde_json::json!({"op": "subscribe", "subscriptions": subs});
-        ws.send(tungstenite::Message::text(msg.to_string()))
-            .unwrap();
-        return ws;
-    }
+    hubwatch::bench::viewer::subscribed(tcp, port).unwrap().0
+}
+
+/// Waits until `l` prints where it listens (`ws://127.0.0.1:PORT`); the port.
+fn listening_port(l: &Launcher, who: &str) -> u16 {
+    let mut port = None;
+    assert!(
+        wait_until(EVENT, || {
+            port = port_in(&l.stderr());
+            port.is_some()
+        }),
+        "{who} did not say where it listens:\n{}",
+        l.dump()
+    );
+    port.unwrap()
 }
 
 #[test]
@@ -416,16 +380,7 @@ fn what_the_sdk_drops_for_a_stalled_client_is_reported() {
         "--json",
     ];
     let mut bridge = Launcher::spawn(hubwatch(&p, &s, &args));
-    let mut port = None;
-    assert!(
-        wait_until(EVENT, || {
-            port = port_in(&bridge.stderr());
-            port.is_some()
-        }),
-        "the bridge did not say where it listens:\n{}",
-        bridge.dump()
-    );
-    let ws = stalled_viewer(port.unwrap());
+    let ws = stalled_viewer(listening_port(&bridge, "the bridge"));
     assert!(
         wait_until(EVENT, || bridge.stderr().contains("falls behind")),
         "the bridge never said the SDK dropped messages for the stalled client:\n{}",

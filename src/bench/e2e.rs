@@ -14,7 +14,7 @@ use super::results::EndToEnd;
 use crate::contract::{TipEstimate, service};
 use crate::latency::{LatencyHistogram, Percentiles, now_ns};
 use crate::transport::run::Wake;
-use crate::transport::{Activity, Inputs, Subscriber, WaitMode, create_node, run_loop};
+use crate::transport::{Activity, Inputs, IoxNode, Subscriber, WaitMode, create_node, run_loop};
 
 /// The filter's step cost, each step timed alone (≈ 20 ns of clock overhead included).
 ///
@@ -129,6 +129,55 @@ pub(crate) fn start_set(
     Ok(PeerGuard::from_child(child))
 }
 
+/// Attaches to `hubwatch/tip` of a set that is starting (trying for up to 15 s).
+///
+/// # Errors
+/// The service did not appear, or the transport refused the subscriber.
+pub(crate) fn attach_tip(node: &IoxNode) -> anyhow::Result<Subscriber<TipEstimate>> {
+    let t_attach = now_ns() + 15_000_000_000;
+    loop {
+        match Subscriber::<TipEstimate>::attach(node, service::TIP, true) {
+            Ok(s) => return Ok(s),
+            Err(_) if now_ns() < t_attach => std::thread::sleep(Duration::from_millis(20)),
+            Err(e) => return Err(e).context("attaching to hubwatch/tip"),
+        }
+    }
+}
+
+/// Hands every estimate `sub` receives to `f`, blocking between them, until `t_end_ns`.
+///
+/// # Errors
+/// A receive failure.
+pub(crate) fn each_estimate(
+    node: &IoxNode,
+    sub: &Subscriber<TipEstimate>,
+    t_end_ns: u64,
+    mut f: impl FnMut(&TipEstimate),
+) -> anyhow::Result<()> {
+    let inputs = Inputs::new().with(sub);
+    run_loop::<anyhow::Error>(
+        node,
+        WaitMode::Block,
+        &inputs,
+        Duration::from_millis(50),
+        |w| {
+            if now_ns() >= t_end_ns {
+                return Ok(Activity::Stop);
+            }
+            if w == Wake::Tick {
+                return Ok(Activity::Idle);
+            }
+            let mut any = false;
+            while let Some(e) = sub.receive()? {
+                any = true;
+                f(&e);
+            }
+            Ok(if any { Activity::Busy } else { Activity::Idle })
+        },
+    )?;
+    Ok(())
+}
+
 /// The real path at `rate_hz` for `secs`: `hubwatch up` as a child, estimates received here.
 ///
 /// # Errors
@@ -145,40 +194,15 @@ pub fn run_e2e(rate_hz: f64, secs: f64, hubwatch: &Path) -> anyhow::Result<EndTo
     let result = (|| {
         let mut guard = start_set(hubwatch, &cfg_path, &json_path, secs)?;
         let node = create_node(&prefix, "bench_e2e")?;
-        let t_attach = now_ns() + 15_000_000_000;
-        let sub = loop {
-            match Subscriber::<TipEstimate>::attach(&node, service::TIP, true) {
-                Ok(s) => break s,
-                Err(_) if now_ns() < t_attach => std::thread::sleep(Duration::from_millis(20)),
-                Err(e) => return Err(e).context("attaching to hubwatch/tip"),
-            }
-        };
+        let sub = attach_tip(&node)?;
         let mut hops = Hops::new();
         // Skip the first second: start-up transients (filter design, first connections).
         let t_measure = now_ns() + 1_000_000_000;
         let t_end = t_measure + (secs * 1e9) as u64;
-        let inputs = Inputs::new().with(&sub);
-        run_loop::<anyhow::Error>(
-            &node,
-            WaitMode::Block,
-            &inputs,
-            Duration::from_millis(50),
-            |w| {
-                if now_ns() >= t_end {
-                    return Ok(Activity::Stop);
-                }
-                if w == Wake::Tick {
-                    return Ok(Activity::Idle);
-                }
-                let mut any = false;
-                while let Some(e) = sub.receive()? {
-                    any = true;
-                    let t = now_ns();
-                    hops.add(&e, t, t >= t_measure);
-                }
-                Ok(if any { Activity::Busy } else { Activity::Idle })
-            },
-        )?;
+        each_estimate(&node, &sub, t_end, |e| {
+            let t = now_ns();
+            hops.add(e, t, t >= t_measure);
+        })?;
         drop(sub);
         drop(node);
         guard.finish_ref(Duration::from_secs(8));

@@ -16,13 +16,12 @@ use std::time::Duration;
 use anyhow::Context;
 use serde::Serialize;
 
-use super::e2e::start_set;
+use super::e2e::{attach_tip, each_estimate, start_set};
 use super::peer::unique_prefix;
 use super::viewer::Viewer;
-use crate::contract::{TipEstimate, service};
+use crate::contract::TipEstimate;
 use crate::latency::{LatencyHistogram, Percentiles, now_ns};
-use crate::transport::run::Wake;
-use crate::transport::{Activity, Inputs, IoxNode, Subscriber, WaitMode, run_loop};
+use crate::transport::{IoxNode, Subscriber};
 
 /// Where the set's processes run during a case.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -108,29 +107,13 @@ fn measure(
     while sub.receive()?.is_some() {}
     let t_end = now_ns() + (secs * 1e9) as u64;
     let (mut gaps, mut last) = (0u64, None::<u64>);
-    let inputs = Inputs::new().with(sub);
-    run_loop::<anyhow::Error>(
-        node,
-        WaitMode::Block,
-        &inputs,
-        Duration::from_millis(50),
-        |w| {
-            if now_ns() >= t_end {
-                return Ok(Activity::Stop);
-            }
-            if w == Wake::Tick {
-                return Ok(Activity::Idle);
-            }
-            while let Some(e) = sub.receive()? {
-                if let Some(l) = last {
-                    gaps += e.source_seq.saturating_sub(l + 1);
-                }
-                last = Some(e.source_seq);
-                h.record(e.t_est_ns.saturating_sub(e.t_acq_ns));
-            }
-            Ok(Activity::Busy)
-        },
-    )?;
+    each_estimate(node, sub, t_end, |e| {
+        if let Some(l) = last {
+            gaps += e.source_seq.saturating_sub(l + 1);
+        }
+        last = Some(e.source_seq);
+        h.record(e.t_est_ns.saturating_sub(e.t_acq_ns));
+    })?;
     Ok(gaps)
 }
 
@@ -264,14 +247,7 @@ fn run_layout(
     let result = (|| {
         let mut set = start_set(hubwatch, &cfg_path, &json_path, 4.0 * secs + 30.0)?;
         let node = crate::transport::create_node(&prefix, "bench_observers")?;
-        let t_attach = now_ns() + 15_000_000_000;
-        let sub = loop {
-            match Subscriber::<TipEstimate>::attach(&node, service::TIP, true) {
-                Ok(s) => break s,
-                Err(_) if now_ns() < t_attach => std::thread::sleep(Duration::from_millis(20)),
-                Err(e) => return Err(e).context("attaching to hubwatch/tip"),
-            }
-        };
+        let sub = attach_tip(&node)?;
         // Start-up transients (filter design, first connections) belong to no phase.
         std::thread::sleep(Duration::from_secs(1));
         let mut without = LatencyHistogram::new();

@@ -50,21 +50,32 @@ fn subscribe_all(ws: &mut WebSocket<TcpStream>) -> anyhow::Result<usize> {
     }
 }
 
+/// The Foxglove handshake on a connected `tcp` (to `127.0.0.1:port`), then a subscription to
+/// every advertised channel; the socket and how many channels. Nothing is read after that:
+/// a caller that never reads is a stalled viewer (`tests/foxglove.rs`).
+///
+/// # Errors
+/// A refused handshake, or no advertisement.
+pub fn subscribed(tcp: TcpStream, port: u16) -> anyhow::Result<(WebSocket<TcpStream>, usize)> {
+    let url = format!("ws://127.0.0.1:{port}");
+    let mut req = url.as_str().into_client_request()?;
+    req.headers_mut()
+        .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse()?);
+    let (mut ws, _) = tungstenite::client(req, tcp).map_err(|e| anyhow::anyhow!("{url}: {e}"))?;
+    let channels = subscribe_all(&mut ws)?;
+    Ok((ws, channels))
+}
+
 impl Viewer {
     /// Connects to `ws://127.0.0.1:port`, subscribes to everything advertised, and reads.
     ///
     /// # Errors
     /// No server, a refused handshake, or no advertisement.
     pub fn connect(port: u16) -> anyhow::Result<Self> {
-        let url = format!("ws://127.0.0.1:{port}");
-        let mut req = url.as_str().into_client_request()?;
-        req.headers_mut()
-            .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse()?);
-        let tcp = TcpStream::connect(("127.0.0.1", port)).with_context(|| url.clone())?;
+        let tcp = TcpStream::connect(("127.0.0.1", port))
+            .with_context(|| format!("ws://127.0.0.1:{port}"))?;
         tcp.set_read_timeout(Some(Duration::from_secs(10)))?;
-        let (mut ws, _) =
-            tungstenite::client(req, tcp).map_err(|e| anyhow::anyhow!("{url}: {e}"))?;
-        let channels = subscribe_all(&mut ws)?;
+        let (mut ws, channels) = subscribed(tcp, port)?;
         ws.get_ref()
             .set_read_timeout(Some(Duration::from_millis(100)))?;
         let stop = Arc::new(AtomicBool::new(false));
