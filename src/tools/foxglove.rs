@@ -353,8 +353,11 @@ impl Bridge {
         }
         let t = self.totals();
         let c = &mut self.hb.counters;
+        // `dropped`: what the bridge lost, plus one for each overflow the SDK reported (each is
+        // at least one message lost for a client), so status and the dashboard never show a
+        // bridge that drops for a viewer as drop-free.
         (c.received, c.published, c.dropped, c.invalid) =
-            (t.received, t.sent, t.lost, t.unencodable);
+            (t.received, t.sent, t.lost + overflows, t.unencodable);
         if last {
             self.hb.publish_final()?;
         } else {
