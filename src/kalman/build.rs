@@ -8,7 +8,7 @@ use crate::contract::{TIP_FLAG_GAP, TIP_FLAG_GUARD, TIP_FLAG_RESET};
 
 use super::config::TipFilterConfig;
 use super::design::FilterModel;
-use super::dmakf::DmAkf;
+use super::dmakf::{DmAkf, ForceStats};
 use super::filter::{FilterKind, KalmanError, TipEstimate, TipFilter};
 use super::gdm::Gdm;
 use super::gmakf::GmAkf;
@@ -53,6 +53,10 @@ pub fn build_from_model(
             model,
             config.walk_per_sample(),
             config.dummy_per_sample(),
+            ForceStats {
+                sigma_n: config.force_sigma_n,
+                bandwidth_hz: config.force_bandwidth_hz,
+            },
         )?),
         // No model-error forces for the GM-AKF: on every DOF (rotations included) they
         // dominate its innovation at any ratio the other filters use (1e-3: NIS 0.03, band

@@ -8,14 +8,23 @@
 //! zero at z = 1 that lets GDM drift) observable, so a steady-state gain exists; it is solved
 //! by the same doubling DARE with G₀ = HᵀR⁻¹H. Per sample:
 //! e = [y − h_a·z⁻, −d_a·z⁻], z⁺ = z⁻ + Ke, z⁻' = A_a z⁺ = Φz⁻ + Γy with Φ = A_a(I − KH).
+//!
+//! Its σ is not the DARE's: the walk and the dummy are tracking devices (a force that wanders
+//! without bound, a deflection measured as zero), so P⁺ describes an imagined world and its
+//! σ was 3–6× the real error (2σ coverage 100 %). The reported σ is the stationary σ of
+//! *this gain's* error when the force is the stated band-limited process of `[tip]`
+//! (`force_sigma_n`, `force_bandwidth_hz`: the Gauss–Markov model of
+//! [`crate::model::gauss_markov`]) and the sensor noise is σ_v ([`super::covariance`]).
 
 use nalgebra::{DMatrix, DVector};
 
+use super::covariance::{SteadyFilter, Truth, stationary_error_sigma};
 use super::dare::{DARE_RESIDUAL_MAX, doubling_g};
 use super::design::FilterModel;
 use super::filter::{
     FilterCounters, FilterKind, KalmanError, TipEstimate, TipFilter, check_sample,
 };
+use crate::model::GaussMarkovModel;
 
 /// The dummy-measurement augmented filter.
 #[derive(Debug, Clone)]
@@ -32,7 +41,10 @@ pub struct DmAkf {
     d_k: [f64; 2],
     v_k: [f64; 2],
     k_acc: DVector<f64>,
+    /// The σ it reports: this gain's error σ under the stated force statistics, m.
     sigma_m: f64,
+    /// The σ of its own random-walk model (P⁺ of the DARE), m.
+    walk_sigma_m: f64,
     residual: f64,
     z: DVector<f64>,
     tmp: DVector<f64>,
@@ -41,20 +53,30 @@ pub struct DmAkf {
 
 impl DmAkf {
     /// Designs the filter for a force random walk of σ `input_walk_n` per sample and a dummy
-    /// deflection measurement of σ `dummy_sigma_m`.
+    /// deflection measurement of σ `dummy_sigma_m`; its σ is the error σ of that gain when
+    /// the force has the statistics `force` (σ_F, N, and bandwidth, Hz).
     ///
     /// # Errors
-    /// [`KalmanError::BadConfig`] for non-positive σs, DARE failures.
+    /// [`KalmanError::BadConfig`] for non-positive σs or a bandwidth outside (0, f_s/2), a
+    /// model without its continuous form, DARE and covariance-analysis failures.
     pub fn new(
         model: &FilterModel,
         input_walk_n: f64,
         dummy_sigma_m: f64,
+        force: ForceStats,
     ) -> Result<Self, KalmanError> {
-        for (field, value) in [
-            ("force_walk_n_per_rts", input_walk_n),
-            ("dummy_sigma_m_rts", dummy_sigma_m),
+        let nyquist = 0.5 / model.dm.dt_s;
+        for (field, value, ok) in [
+            ("force_walk_n_per_rts", input_walk_n, input_walk_n > 0.0),
+            ("dummy_sigma_m_rts", dummy_sigma_m, dummy_sigma_m > 0.0),
+            ("force_sigma_n", force.sigma_n, force.sigma_n > 0.0),
+            (
+                "force_bandwidth_hz",
+                force.bandwidth_hz,
+                force.bandwidth_hz > 0.0 && force.bandwidth_hz < nyquist,
+            ),
         ] {
-            if !(value.is_finite() && value > 0.0) {
+            if !(value.is_finite() && ok) {
                 return Err(KalmanError::BadConfig { field, value });
             }
         }
@@ -93,19 +115,25 @@ impl DmAkf {
         let dk = d_a.transpose() * &k;
         let vk = v_a.transpose() * &k;
         let p_post = &p - &k * &h * &p;
-        let var = (d_a.transpose() * &p_post * &d_a)[(0, 0)];
+        let walk_var = (d_a.transpose() * &p_post * &d_a)[(0, 0)];
+        let d_k = [dk[(0, 0)], dk[(0, 1)]];
+        let h_acc = h.row(0).transpose();
+        // d̂ = d_a·z⁻ + d_k₀(y − h_a·z⁻) − d_k₁·d_a·z⁻ = c·z⁻ + d_k₀·y.
+        let c = &d_a * (1.0 - d_k[1]) - &h_acc * d_k[0];
+        let sigma_m = error_sigma(model, force, &phi, &gamma, &c, d_k[0])?;
         Ok(Self {
             phi,
             gamma,
             a_a,
-            h_acc: h.row(0).transpose(),
+            h_acc,
             s_acc,
-            d_k: [dk[(0, 0)], dk[(0, 1)]],
+            d_k,
             v_k: [vk[(0, 0)], vk[(0, 1)]],
             k_acc: k.column(0).into_owned(),
             d_a,
             v_a,
-            sigma_m: var.max(0.0).sqrt(),
+            sigma_m,
+            walk_sigma_m: walk_var.max(0.0).sqrt(),
             residual,
             z: DVector::zeros(na),
             tmp: DVector::zeros(na),
@@ -119,11 +147,58 @@ impl DmAkf {
         self.residual
     }
 
+    /// The deflection σ of the filter's own random-walk model (the DARE's P⁺), m: what round
+    /// 1 reported; [`TipEstimate::sigma_m`] is the error σ under the stated force statistics.
+    #[must_use]
+    pub fn walk_model_sigma_m(&self) -> f64 {
+        self.walk_sigma_m
+    }
+
     /// Estimated force of the last update, N.
     #[must_use]
     pub fn force_n(&self) -> f64 {
         self.z[self.z.len() - 1]
     }
+}
+
+/// The statistics of the real force the DM-AKF's σ is stated for (`[tip] force_sigma_n`,
+/// `force_bandwidth_hz`): white noise through a 2nd-order Butterworth low-pass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceStats {
+    /// Stationary RMS of the force, N.
+    pub sigma_n: f64,
+    /// Corner of its spectrum, Hz.
+    pub bandwidth_hz: f64,
+}
+
+/// The stationary deflection-error σ of the steady-state recursion (Φ, Γ, c, k) when the
+/// truth is the model's continuous beam driven by a Gauss–Markov force of statistics `force`
+/// and white sensor noise σ_v.
+fn error_sigma(
+    model: &FilterModel,
+    force: ForceStats,
+    phi: &DMatrix<f64>,
+    gamma: &DVector<f64>,
+    c: &DVector<f64>,
+    k: f64,
+) -> Result<f64, KalmanError> {
+    let cm = model
+        .continuous
+        .as_ref()
+        .ok_or(KalmanError::Model(crate::model::ModelError::NotABeam))?;
+    let gm = GaussMarkovModel::new(cm, force.sigma_n, force.bandwidth_hz, 0.0)?;
+    let (f, q) = gm.discretise(1.0 / model.dm.dt_s)?;
+    let (h, g) = (gm.h.transpose(), gm.d_row.transpose());
+    stationary_error_sigma(
+        Truth {
+            f: &f,
+            q: &q,
+            h: &h,
+            g: &g,
+            sigma_v: model.sigma_v_mps2,
+        },
+        SteadyFilter { phi, gamma, c, k },
+    )
 }
 
 /// Solves the augmented DARE for (A_a, H, Q_a, R) and returns P⁻ (physical coordinates) and

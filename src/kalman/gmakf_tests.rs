@@ -1,13 +1,9 @@
 //! GM-AKF verification: its DARE at 1/10/50 kHz, NIS ≈ 1 and 2σ coverage ≈ 95.4 % on a
 //! truth drawn from its own model, bounded response to a sensor bias, key-naming refusals.
 
-use nalgebra::{DMatrix, DVector};
-use rand::SeedableRng;
-use rand_distr::{Distribution, StandardNormal};
-
 use super::*;
+use crate::kalman::test_support::GmTruth;
 use crate::kalman::{TipFilterConfig, build};
-use crate::model::{ContinuousModel, Preset};
 
 fn config(rate_hz: f64) -> TipFilterConfig {
     TipFilterConfig {
@@ -64,51 +60,18 @@ fn nis_and_coverage_are_honest_when_the_truth_is_the_gm_model() {
         c.model_error_ratio,
     )
     .unwrap();
-    let sys = Preset::Blade1mTip.spec().second_order().unwrap();
-    let cm = ContinuousModel::from_second_order(&sys).unwrap();
-    let gm = crate::model::GaussMarkovModel::new(
-        &cm,
-        c.force_sigma_n,
-        c.force_bandwidth_hz,
-        c.model_error_ratio,
-    )
-    .unwrap();
-    let (phi, q) = gm.discretise(rate).unwrap();
-    // Q spans ~20 decades (force rate vs beam displacements): factor its correlation matrix,
-    // then scale back, so every block keeps its digits.
-    let scale = DMatrix::from_diagonal(&q.diagonal().map(|v| v.max(f64::MIN_POSITIVE).sqrt()));
-    let scale_inv = DMatrix::from_diagonal(&scale.diagonal().map(|v| 1.0 / v));
-    let eig = (&scale_inv * &q * &scale_inv).symmetric_eigen();
-    let l = &scale
-        * &eig.eigenvectors
-        * DMatrix::from_diagonal(&eig.eigenvalues.map(|v| v.max(0.0).sqrt()));
-    let na = gm.n_states();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    // Start the truth in its stationary state: draw 20 s of warm-up.
-    let mut z = DVector::zeros(na);
-    let mut xi = DVector::zeros(na);
-    let mut draw = |z: &mut DVector<f64>, rng: &mut rand_chacha::ChaCha8Rng| {
-        for v in xi.iter_mut() {
-            *v = StandardNormal.sample(rng);
-        }
-        *z = &phi * &*z + &l * &xi;
-    };
-    for _ in 0..20_000 {
-        draw(&mut z, &mut rng);
-    }
+    let mut truth = GmTruth::new(&c, 11);
     let (n, warm) = (200_000, 5000);
     let (mut nis, mut inside, mut nees) = (0.0, 0usize, 0.0);
     for k in 0..n + warm {
-        let v: f64 = StandardNormal.sample(&mut rng);
-        let y = gm.h.dot(&z.transpose()) + sigma_v * v;
+        let (y, d) = truth.next(sigma_v);
         let e = f.step(y).unwrap();
         if k >= warm {
             nis += e.innovation_mps2 * e.innovation_mps2 / e.innovation_var;
-            let err = e.deflection_m - gm.d_row.dot(&z.transpose());
+            let err = e.deflection_m - d;
             nees += (err / e.sigma_m).powi(2);
             inside += usize::from(err.abs() <= 2.0 * e.sigma_m);
         }
-        draw(&mut z, &mut rng);
     }
     let (nis, nees) = (nis / n as f64, nees / n as f64);
     let cov = 100.0 * inside as f64 / n as f64;
@@ -162,4 +125,49 @@ fn bad_gm_keys_are_refused_by_name() {
         (c.filter, c.force_sigma_n, c.force_bandwidth_hz),
         (FilterKind::GmAkf, 0.5, 80.0)
     );
+}
+
+/// The covariance analysis of a filter against its own model is its own Riccati σ: the
+/// GM-AKF's steady-state gain is optimal for its Gauss–Markov model, so the stationary error
+/// of that gain when the truth *is* that model equals the DARE's posterior deflection σ
+/// (an exact identity, independent of the Lyapunov doubling that computes it; 1e-5 allows for
+/// the DARE's own residual, observed 2.4e-6 at 1 kHz).
+#[test]
+fn the_covariance_analysis_of_the_gm_akf_against_its_own_model_is_its_riccati_sigma() {
+    use crate::kalman::covariance::{SteadyFilter, Truth, stationary_error_sigma};
+    for rate in [1000.0, 10_000.0, 50_000.0] {
+        let mut c = config(rate);
+        c.model_error_ratio = 0.0;
+        let model = FilterModel::new(&c).unwrap();
+        let f = GmAkf::new(&model, c.force_sigma_n, c.force_bandwidth_hz, 0.0).unwrap();
+        let cm = model.continuous.as_ref().unwrap();
+        let gm =
+            crate::model::GaussMarkovModel::new(cm, c.force_sigma_n, c.force_bandwidth_hz, 0.0)
+                .unwrap();
+        let (phi, q) = gm.discretise(rate).unwrap();
+        let (h, g) = (gm.h.transpose(), gm.d_row.transpose());
+        // d̂ = d_a·z⁻ + d_k(y − h·z⁻) = (d_a − d_k·h)·z⁻ + d_k·y.
+        let c_row = &f.d_a - &f.h * f.d_k;
+        let sigma = stationary_error_sigma(
+            Truth {
+                f: &phi,
+                q: &q,
+                h: &h,
+                g: &g,
+                sigma_v: model.sigma_v_mps2,
+            },
+            SteadyFilter {
+                phi: &f.phi_cl,
+                gamma: &f.gamma,
+                c: &c_row,
+                k: f.d_k,
+            },
+        )
+        .unwrap();
+        assert!(
+            (sigma / f.sigma_m - 1.0).abs() < 1e-5,
+            "{rate} Hz: {sigma:e} vs Riccati {:e}",
+            f.sigma_m
+        );
+    }
 }

@@ -38,6 +38,7 @@
 pub mod biquad;
 pub mod build;
 pub mod config;
+pub mod covariance;
 pub mod dare;
 pub mod design;
 pub mod dmakf;
@@ -52,6 +53,8 @@ pub mod report;
 pub mod sskf;
 pub mod tvkf;
 
+#[cfg(test)]
+mod test_support;
 #[cfg(test)]
 mod tests;
 

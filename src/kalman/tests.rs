@@ -240,10 +240,61 @@ fn two_dof_innovations_are_white_only_with_the_cross_covariance() {
     );
 }
 
+/// The `[tip]` default force statistics (σ_F 0.707 N to 50 Hz).
+const FORCE: dmakf::ForceStats = dmakf::ForceStats {
+    sigma_n: 0.707,
+    bandwidth_hz: 50.0,
+};
+
+/// The DM-AKF's σ is its gain's actual error σ when the force is the stated Gauss–Markov
+/// process: a Monte Carlo run of that truth through the filter (the filter's own `step`)
+/// gives the same error σ and a 2σ coverage of 95.45 %, while the σ of its random-walk model
+/// is another number altogether (here 0.36×). The error holds slow parts (the truth's first
+/// mode, the force's band): 400 s of it scattered +3…+7 % over four seeds, 2000 s −2…+1 %;
+/// 4000 s (4·10⁶ samples, ~3 s) are run and ±5 % allowed.
+#[test]
+fn dm_akf_sigma_is_the_error_sigma_of_its_gain_under_the_stated_force() {
+    let sigma_v = 0.6;
+    let mut c = TipFilterConfig {
+        filter: FilterKind::DmAkf,
+        model_error_ratio: 0.0,
+        ..TipFilterConfig::default()
+    };
+    c.set_sensor_sigma(sigma_v);
+    let model = FilterModel::new(&c).unwrap();
+    let mut f = DmAkf::new(&model, c.walk_per_sample(), 3e-3, FORCE).unwrap();
+    let sigma = f.step(0.0).unwrap().sigma_m;
+    f.reset();
+    let mut truth = test_support::GmTruth::new(&c, 5);
+    let (n, warm) = (4_000_000, 20_000);
+    let (mut sq, mut inside) = (0.0, 0usize);
+    for k in 0..n + warm {
+        let (y, d) = truth.next(sigma_v);
+        let e = f.step(y).unwrap();
+        if k >= warm {
+            let err = e.deflection_m - d;
+            sq += err * err;
+            inside += usize::from(err.abs() <= 2.0 * e.sigma_m);
+        }
+    }
+    let rms = (sq / n as f64).sqrt();
+    let cov = 100.0 * inside as f64 / n as f64;
+    eprintln!(
+        "σ {sigma:.4e}, walk-model σ {:.4e}, Monte Carlo rms {rms:.4e}, 2σ coverage {cov:.2} %",
+        f.walk_model_sigma_m()
+    );
+    assert!(
+        (rms / sigma - 1.0).abs() < 0.05,
+        "σ {sigma:e} vs rms {rms:e}"
+    );
+    assert!((cov - 95.45).abs() < 1.5, "coverage {cov} %");
+    assert!((f.walk_model_sigma_m() / sigma - 1.0).abs() > 0.5);
+}
+
 #[test]
 fn dm_akf_dare_is_solved_and_its_drift_is_bounded() {
     let model = FilterModel::new(&TipFilterConfig::default()).unwrap();
-    let mut f = DmAkf::new(&model, 3.0, 0.1).unwrap();
+    let mut f = DmAkf::new(&model, 3.0, 0.1, FORCE).unwrap();
     // Same bound as the SSKF's DARE (SCIENCE §10), in the unit-variance coordinates it is
     // solved in.
     assert!(f.dare_residual() <= 1e-9, "{:e}", f.dare_residual());
@@ -260,7 +311,7 @@ fn dm_akf_dare_is_solved_and_its_drift_is_bounded() {
         "{late} → {end}"
     );
     assert!(matches!(
-        DmAkf::new(&model, 0.0, 0.1),
+        DmAkf::new(&model, 0.0, 0.1, FORCE),
         Err(KalmanError::BadConfig { .. })
     ));
 }
