@@ -81,21 +81,34 @@ pub fn stationary_error_sigma(
     let mut a = DVector::zeros(m);
     a.rows_mut(0, nt).copy_from(&(truth.g - truth.h * filter.k));
     a.rows_mut(nt, nf).copy_from(&(-filter.c));
-    let var_of = |pi: &DMatrix<f64>| (a.transpose() * pi * &a)[(0, 0)];
+    let pi = lyapunov(a_k, pi)?;
+    let var = (a.transpose() * &pi * &a)[(0, 0)] + filter.k * filter.k * sv2;
+    if !var.is_finite() {
+        return Err(KalmanError::DareDiverged);
+    }
+    Ok(var.max(0.0).sqrt())
+}
+
+/// The solution Π of the discrete Lyapunov equation Π = MΠMᵀ + W by doubling
+/// (Π ← Π + AΠAᵀ, A ← A², starting from A = M, Π = W: after j steps Π = Σ_{i<2ʲ} MⁱWMⁱᵀ).
+///
+/// # Errors
+/// [`KalmanError::DareDiverged`] if it does not settle within 2⁹⁰ terms (a pole of M on or
+/// outside the unit circle) or overflows.
+pub fn lyapunov(m: DMatrix<f64>, w: DMatrix<f64>) -> Result<DMatrix<f64>, KalmanError> {
+    let (mut a_k, mut pi) = (m, w);
     for _ in 0..MAX_DOUBLINGS {
         let added = &a_k * &pi * a_k.transpose();
-        let step = var_of(&added);
+        let (step, total) = (added.norm(), pi.norm());
         pi += added;
         pi = (&pi + pi.transpose()) * 0.5;
         a_k = &a_k * &a_k;
-        let total = var_of(&pi);
-        if !(total.is_finite() && step.is_finite()) {
+        if !(step.is_finite() && total.is_finite()) {
             return Err(KalmanError::DareDiverged);
         }
         // Settled: the last doubling added a negligible share and A has died out.
-        if step.abs() <= 1e-13 * total.abs() && a_k.amax() < 1e-6 {
-            let var = total + filter.k * filter.k * sv2;
-            return Ok(var.max(0.0).sqrt());
+        if step <= 1e-15 * total && a_k.amax() < 1e-6 {
+            return Ok(pi);
         }
     }
     Err(KalmanError::DareDiverged)

@@ -18,7 +18,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::covariance::{SteadyFilter, Truth, stationary_error_sigma};
+use super::covariance::{SteadyFilter, Truth, lyapunov, stationary_error_sigma};
 use super::dare::{DARE_RESIDUAL_MAX, doubling_g};
 use super::design::FilterModel;
 use super::filter::{
@@ -233,6 +233,28 @@ pub(super) fn solve_dare(
             let (a_s, h_s, q_s) = (t * a_a * t_inv, h * t_inv, t * q_a * t.transpose());
             let (mut p_s, _) = doubling_g(&a_s, h_s.transpose() * &r_inv * &h_s, &q_s)?;
             let mut res = residual(&a_s, &h_s, &q_s, r, &p_s)?;
+            // Newton (Hewer) steps: with the gain of the current P held, the Riccati map is
+            // the Lyapunov equation P = A_cl P A_clᵀ + A K R Kᵀ Aᵀ + Q (Joseph form), whose
+            // solution converges quadratically where plain Riccati steps crawl at the rate
+            // of the slowest closed-loop pole; kept only while they improve the residual.
+            for _ in 0..3 {
+                if res <= DARE_RESIDUAL_MAX * 0.01 {
+                    break;
+                }
+                let s = &h_s * &p_s * h_s.transpose() + r;
+                let s_inv = s.try_inverse().ok_or(KalmanError::DareDiverged)?;
+                let k = &p_s * h_s.transpose() * s_inv;
+                let a_cl = &a_s * (DMatrix::identity(na, na) - &k * &h_s);
+                let w = &a_s * (&k * r * k.transpose()) * a_s.transpose() + &q_s;
+                let Ok(next) = lyapunov(a_cl, (&w + w.transpose()) * 0.5) else {
+                    break;
+                };
+                let r_next = residual(&a_s, &h_s, &q_s, r, &next)?;
+                if r_next.is_nan() || r_next >= res {
+                    break;
+                }
+                (p_s, res) = (next, r_next);
+            }
             // A few Riccati steps from the doubling solution remove its round-off when the
             // residual sits near the bound; kept only while they improve it.
             for _ in 0..20 {

@@ -291,6 +291,31 @@ fn dm_akf_sigma_is_the_error_sigma_of_its_gain_under_the_stated_force() {
     assert!((f.walk_model_sigma_m() / sigma - 1.0).abs() > 0.5);
 }
 
+/// The DM-AKF's DARE meets the 1e-9 residual bound across the presets, rates and sensor
+/// noise levels the evaluation uses, quiet sensors included (`blade-1m`, impulses, 1 %
+/// noise read 1.3e-9 with Riccati refinement alone: its slowest closed-loop pole lets plain
+/// Riccati steps crawl; the Newton steps of `solve_dare` reach the bound).
+#[test]
+fn dm_akf_dare_meets_the_bound_for_quiet_and_noisy_sensors() {
+    for preset in [Preset::Blade1mTip, Preset::Blade1m] {
+        for rate_hz in [1000.0, 10_000.0, 50_000.0] {
+            for sigma_v in [0.003, 0.01, 0.03, 0.1, 0.6] {
+                let mut c = TipFilterConfig {
+                    preset,
+                    rate_hz,
+                    filter: FilterKind::DmAkf,
+                    ..TipFilterConfig::default()
+                };
+                c.set_sensor_sigma(sigma_v);
+                let model = FilterModel::new(&c).unwrap();
+                let f = DmAkf::new(&model, c.walk_per_sample(), c.dummy_per_sample(), FORCE)
+                    .unwrap_or_else(|e| panic!("{preset:?} {rate_hz} Hz σ_v {sigma_v}: {e}"));
+                assert!(f.dare_residual() <= 1e-9, "{:e}", f.dare_residual());
+            }
+        }
+    }
+}
+
 #[test]
 fn dm_akf_dare_is_solved_and_its_drift_is_bounded() {
     let model = FilterModel::new(&TipFilterConfig::default()).unwrap();
