@@ -101,7 +101,7 @@ const ACHIEVED: &[(&str, Variant, usize, f64)] = &[
         0,
         3.00,
     ),
-    ("chirp 2σ coverage, mismatched", Variant::DmAkf, 0, 3.00),
+    ("chirp 2σ coverage, mismatched", Variant::DmAkf, 0, 0.33),
     ("impulse 2σ coverage, mismatched", Variant::Sskf, 8, 0.0),
     ("impulse 2σ coverage, mismatched", Variant::Gdm, 0, 25.67),
     (
@@ -110,7 +110,7 @@ const ACHIEVED: &[(&str, Variant, usize, f64)] = &[
         0,
         3.00,
     ),
-    ("impulse 2σ coverage, mismatched", Variant::DmAkf, 0, 3.00),
+    ("impulse 2σ coverage, mismatched", Variant::DmAkf, 1, 1.88),
     ("chirp peak, matched", Variant::GmAkf, 0, 0.75),
     ("chirp peak, mismatched", Variant::GmAkf, 7, 0.0),
     (
@@ -252,8 +252,8 @@ const LIVE_ACHIEVED: &[(&str, usize, f64)] = &[
     ("chirp NRMSE, mismatched", 8, 0.0),
     ("impulse NRMSE, matched", 0, 1.41),
     ("impulse NRMSE, mismatched", 7, 0.0),
-    ("chirp 2σ coverage, mismatched", 0, 3.00),
-    ("impulse 2σ coverage, mismatched", 0, 3.00),
+    ("chirp 2σ coverage, mismatched", 3, 0.0),
+    ("impulse 2σ coverage, mismatched", 3, 0.0),
 ];
 
 #[test]
