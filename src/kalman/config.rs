@@ -21,8 +21,8 @@ use crate::model::Preset;
 /// # hp_cutoff_hz = 0.6      # GDM drift-control high-pass (default f1/10, 0 = off)
 /// force_walk_n_per_rts = 300.0           # DM-AKF force random walk, N/√s
 /// dummy_sigma_m_rts = 3.16e-2            # DM-AKF dummy-deflection noise, m·√s
-/// force_sigma_n = 0.707                  # GM-AKF stationary force σ, N
-/// force_bandwidth_hz = 50.0              # GM-AKF force bandwidth (Butterworth corner), Hz
+/// force_sigma_n = 0.707                  # force stationary σ, N (GM-AKF model, DM-AKF σ)
+/// force_bandwidth_hz = 50.0              # force bandwidth (Butterworth corner), Hz
 /// force_adapt_s = 0.003                  # gm-akf-adaptive: innovation-power time constant, s
 /// input_hold = "zoh"        # the force between samples: zoh (held) | foh (linear)
 /// full_scale_mps2 = 2000.0  # accelerometer full scale: a larger |sample| is refused
@@ -65,7 +65,8 @@ pub struct TipFilterConfig {
     /// DM-AKF: noise density of the dummy zero-deflection measurement, m·√s (> 0): per sample
     /// σ_d = s_d·√f_s (a continuous measurement averaged over one sample).
     pub dummy_sigma_m_rts: f64,
-    /// GM-AKF: the force's stationary σ, N (> 0): the RMS of a force modelled as white noise
+    /// GM-AKF (and the force the DM-AKF's σ is stated for, [`crate::kalman::covariance`]):
+    /// the force's stationary σ, N (> 0): the RMS of a force modelled as white noise
     /// through a 2nd-order Butterworth low-pass at `force_bandwidth_hz`
     /// ([`crate::model::gauss_markov`]). Default 0.707 N: the RMS of the simulator's 1 N
     /// chirp (0.5–50 Hz), whose one-sided PSD (0.0101 N²/Hz) the model's (0.0090) matches.

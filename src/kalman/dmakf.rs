@@ -46,6 +46,7 @@ pub struct DmAkf {
     /// The σ of its own random-walk model (P⁺ of the DARE), m.
     walk_sigma_m: f64,
     residual: f64,
+    dt_s: f64,
     z: DVector<f64>,
     tmp: DVector<f64>,
     counters: FilterCounters,
@@ -135,6 +136,7 @@ impl DmAkf {
             sigma_m,
             walk_sigma_m: walk_var.max(0.0).sqrt(),
             residual,
+            dt_s: model.dm.dt_s,
             z: DVector::zeros(na),
             tmp: DVector::zeros(na),
             counters: FilterCounters::default(),
@@ -147,11 +149,31 @@ impl DmAkf {
         self.residual
     }
 
+    /// The deflection σ every estimate carries ([`TipEstimate::sigma_m`]), m.
+    #[must_use]
+    pub fn step_sigma_m(&self) -> f64 {
+        self.sigma_m
+    }
+
     /// The deflection σ of the filter's own random-walk model (the DARE's P⁺), m: what round
     /// 1 reported; [`TipEstimate::sigma_m`] is the error σ under the stated force statistics.
     #[must_use]
     pub fn walk_model_sigma_m(&self) -> f64 {
         self.walk_sigma_m
+    }
+
+    /// The memory of the recursion, s: −Δt/ln ρ(Φ) with ρ the largest pole radius of the
+    /// closed loop Φ = A_a(I − KH): how long an error (the drift the sensor noise drives)
+    /// takes to be forgotten (1/e).
+    #[must_use]
+    pub fn memory_s(&self) -> f64 {
+        let rho = self
+            .phi
+            .complex_eigenvalues()
+            .iter()
+            .map(|c| c.norm())
+            .fold(0.0, f64::max);
+        -self.dt_s / rho.ln()
     }
 
     /// Estimated force of the last update, N.

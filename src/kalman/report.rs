@@ -7,6 +7,7 @@ use serde::Serialize;
 use super::build::build_from_model;
 use super::config::TipFilterConfig;
 use super::design::{FilterModel, model_spec};
+use super::dmakf::{DmAkf, ForceStats};
 use super::filter::KalmanError;
 use super::gdm;
 use super::sskf::Sskf;
@@ -41,6 +42,10 @@ pub struct ModelReport {
     pub sskf_gain: Vec<f64>,
     /// SSKF deflection σ, m.
     pub sskf_sigma_m: Option<f64>,
+    /// The DM-AKF of this configuration's `[tip]` tuning: its σ (covariance analysis) and
+    /// round 1's (its walk model's P⁺), and its memory (`None` when it cannot be designed,
+    /// e.g. for a model without a continuous form).
+    pub dm_akf: Option<DmAkfReport>,
     /// DARE residual, balanced coordinates.
     pub dare_residual_balanced: f64,
     /// DARE residual, raw coordinates.
@@ -55,6 +60,22 @@ pub struct ModelReport {
     /// Euler–Bernoulli frequencies of modes 1–4 for a uniform beam, Hz.
     #[serde(skip)]
     pub analytic_freq_hz: Option<[f64; 4]>,
+}
+
+/// The DM-AKF's σ as `hubwatch model` reports it.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct DmAkfReport {
+    /// The deflection σ it reports: its gain's stationary error σ when the force is the
+    /// `[tip]` Gauss–Markov process and the sensor noise σ_v, m.
+    pub sigma_m: f64,
+    /// The σ of its own random-walk model (P⁺ of the DARE), m.
+    pub walk_model_sigma_m: f64,
+    /// −Δt/ln ρ(Φ), s.
+    pub memory_s: f64,
+    /// DARE residual.
+    pub dare_residual: f64,
+    /// The force statistics σ is stated for: stationary σ, N, and bandwidth, Hz.
+    pub force: (f64, f64),
 }
 
 fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -75,6 +96,23 @@ impl ModelReport {
             f.step(0.0).ok().map(|e| e.sigma_m)
         };
         let spec = model_spec(config)?;
+        let dm_akf = DmAkf::new(
+            &model,
+            config.walk_per_sample(),
+            config.dummy_per_sample(),
+            ForceStats {
+                sigma_n: config.force_sigma_n,
+                bandwidth_hz: config.force_bandwidth_hz,
+            },
+        )
+        .ok()
+        .map(|f| DmAkfReport {
+            sigma_m: f.step_sigma_m(),
+            walk_model_sigma_m: f.walk_model_sigma_m(),
+            memory_s: f.memory_s(),
+            dare_residual: f.dare_residual(),
+            force: (config.force_sigma_n, config.force_bandwidth_hz),
+        });
         Ok(Self {
             preset: config.preset.to_string(),
             rate_hz: config.rate_hz,
@@ -87,6 +125,7 @@ impl ModelReport {
             d_row: model.dm.d_row.iter().copied().collect(),
             sskf_gain: sol.k.iter().copied().collect(),
             sskf_sigma_m: sigma,
+            dm_akf,
             dare_residual_balanced: sol.residual_balanced,
             dare_residual_raw: sol.residual_raw,
             dare_residual_modal: sol.residual_modal,

@@ -37,6 +37,13 @@ pub struct ModelArgs {
     /// The unknown force's one-sided white PSD, N²/Hz (2e-3: σ_u = 1 N at 1 kHz).
     #[arg(long, default_value_t = 2e-3)]
     pub force_psd_n2_per_hz: f64,
+    /// The force statistics the DM-AKF's σ is stated for: stationary σ, N (`[tip]
+    /// force_sigma_n`).
+    #[arg(long, default_value_t = 0.707)]
+    pub force_sigma_n: f64,
+    /// ... and the corner of its spectrum, Hz (`[tip] force_bandwidth_hz`).
+    #[arg(long, default_value_t = 50.0)]
+    pub force_bandwidth_hz: f64,
     /// Print matrices and gains as JSON.
     #[arg(long)]
     pub json: bool,
@@ -81,9 +88,12 @@ impl ModelArgs {
             n_elements: self.elements,
             modes: self.modes,
             force_psd_n2_per_hz: self.force_psd_n2_per_hz,
+            force_sigma_n: self.force_sigma_n,
+            force_bandwidth_hz: self.force_bandwidth_hz,
             ..TipFilterConfig::default()
         };
         config.set_sensor_sigma(self.sigma_v_mps2);
+        config.validate().context("the model's settings")?;
         let report = ModelReport::new(&config).context("building the model and its filter")?;
         if self.json {
             serde_json::to_writer_pretty(&mut *out, &report)?;
@@ -177,6 +187,13 @@ fn print_report(out: &mut dyn Write, report: &ModelReport, args: &ModelArgs) -> 
             args.force_psd_n2_per_hz,
             crate::kalman::config::rate_free::sigma_u_n(args.force_psd_n2_per_hz, args.rate_hz),
             args.sigma_v_mps2
+        )?;
+    }
+    if let Some(d) = report.dm_akf {
+        writeln!(
+            out,
+            "DM-AKF deflection σ = {:.3e} m (its gain's error σ with a Gauss–Markov force of σ_F {} N to {} Hz; its walk model's P⁺ gives {:.3e} m); memory {:.3} s; DARE residual {:.2e}",
+            d.sigma_m, d.force.0, d.force.1, d.walk_model_sigma_m, d.memory_s, d.dare_residual
         )?;
     }
     let gain: Vec<String> = report
