@@ -684,6 +684,12 @@ fn the_summary_names_the_tip_accuracy_filter_truth_band_and_scale() {
         assert_eq!(a["causal_band"]["scale"], "band", "{a}");
         assert!(a["causal_band"]["how"].as_str().unwrap().contains("causal"));
         assert!(a["causal_band"]["nrmse_pct"].as_f64().unwrap().is_finite());
+        // The 2σ coverage counts every matched sample after the same warm-up.
+        let c = &a["coverage_2sigma"];
+        assert_eq!(c["scored"].as_u64(), Some(matched - warm), "{a}");
+        let pct = c["pct"].as_f64().unwrap();
+        assert!((0.0..=100.0).contains(&pct), "{a}");
+        assert!(c["how"].as_str().unwrap().contains("2σ"), "{a}");
     }
     // The zero-phase score needs 4·3/f_c of record; the impulse chain gives per-event errors.
     if matched >= 4 * warm {

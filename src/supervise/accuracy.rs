@@ -1,7 +1,7 @@
 //! The live tip accuracy the launcher reports (issue 15.5): raw, through the same causal
 //! band-pass on estimate and truth while running, and the zero-phase band score of the whole
-//! record at shutdown with per-event peak errors; every number says which it is, and the
-//! report names the filter, the truth and the band.
+//! record at shutdown with per-event peak errors, and the 2σ coverage of the filter's own σ;
+//! every number says which it is, and the report names the filter, the truth and the band.
 
 use serde::Serialize;
 
@@ -20,6 +20,11 @@ pub const RECORD_CAP: usize = 1 << 22;
 pub struct LiveTipScore {
     causal: CausalBand,
     record: BandRecord,
+    /// Samples left out of the coverage at the start (3/f_c, as the band scores).
+    warmup: u64,
+    seen: u64,
+    /// (samples with |error| ≤ 2σ, samples scored).
+    coverage: (u64, u64),
     rate_hz: f64,
     cutoff_hz: f64,
     filter: String,
@@ -55,6 +60,9 @@ impl LiveTipScore {
         Some(Self {
             causal: CausalBand::new(cutoff_hz, rate_hz).ok()?,
             record: BandRecord::new(RECORD_CAP),
+            warmup: crate::kalman::metrics::band_trim(rate_hz, cutoff_hz) as u64,
+            seen: 0,
+            coverage: (0, 0),
             rate_hz,
             cutoff_hz,
             filter: cfg.tip.filter.to_string(),
@@ -63,10 +71,15 @@ impl LiveTipScore {
         })
     }
 
-    /// Adds one estimate matched with its truth sample (deflection m, force N).
-    pub fn add(&mut self, estimate_m: f64, truth_m: f64, force_n: f64) {
+    /// Adds one estimate and its σ matched with its truth sample (deflection m, force N).
+    pub fn add(&mut self, estimate_m: f64, sigma_m: f64, truth_m: f64, force_n: f64) {
         self.causal.add(estimate_m, truth_m);
         self.record.push(estimate_m, truth_m, force_n);
+        self.seen += 1;
+        if self.seen > self.warmup && sigma_m.is_finite() {
+            self.coverage.1 += 1;
+            self.coverage.0 += u64::from((estimate_m - truth_m).abs() <= 2.0 * sigma_m);
+        }
     }
 
     /// The report, with the zero-phase score of the record computed now.
@@ -107,6 +120,11 @@ impl LiveTipScore {
             raw: raw_block(raw),
             causal_band: causal,
             zero_phase_band: zero,
+            coverage_2sigma: (self.coverage.1 > 0).then(|| Coverage {
+                how: "share of matched samples after the first 3/f_c whose raw error is within ±2σ of the filter's own σ (95.45 % for an honest Gaussian σ)",
+                pct: 100.0 * self.coverage.0 as f64 / self.coverage.1 as f64,
+                scored: self.coverage.1,
+            }),
             record_beyond_cap: self.record.beyond_cap,
         }
     }
@@ -140,6 +158,17 @@ pub struct ScoreBlock {
     pub events: Option<EventStats>,
 }
 
+/// The 2σ coverage of the filter's σ over the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Coverage {
+    /// How it was computed.
+    pub how: &'static str,
+    /// Share inside ±2σ, %.
+    pub pct: f64,
+    /// Samples scored.
+    pub scored: u64,
+}
+
 /// `tip_accuracy` of the summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct TipAccuracyReport {
@@ -163,6 +192,8 @@ pub struct TipAccuracyReport {
     pub causal_band: Option<ScoreBlock>,
     /// Zero-phase band score of the record (`None` for a record under 4·3/f_c).
     pub zero_phase_band: Option<ScoreBlock>,
+    /// 2σ coverage of the raw error by the filter's σ (`None` before the warm-up ended).
+    pub coverage_2sigma: Option<Coverage>,
     /// Matched samples after the record cap (in raw and causal, not in zero-phase).
     pub record_beyond_cap: u64,
 }
@@ -186,7 +217,31 @@ impl TipAccuracyReport {
             raw: raw_block(raw),
             causal_band: None,
             zero_phase_band: None,
+            coverage_2sigma: None,
             record_beyond_cap: 0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Coverage counts the samples after the warm-up whose error is inside ±2σ: errors of
+    /// 1σ and 3σ in turn give 50 %, and the warm-up samples are not counted.
+    #[test]
+    fn coverage_counts_errors_inside_two_sigma_after_the_warm_up() {
+        let cfg = Config::load(None).unwrap();
+        let mut s = LiveTipScore::from_config(&cfg).unwrap();
+        let warm = s.warmup;
+        let n = warm + 1000;
+        for i in 0..n {
+            let e = if i % 2 == 0 { 1e-3 } else { 3e-3 };
+            s.add(0.01 + e, 1e-3, 0.01, 0.0);
+        }
+        let raw = TipAccuracy::default();
+        let c = s.report(&raw).coverage_2sigma.unwrap();
+        assert_eq!(c.scored, 1000);
+        assert!((c.pct - 50.0).abs() < 1e-9, "{}", c.pct);
     }
 }

@@ -317,7 +317,7 @@ impl Monitor {
             if truth.is_finite() && e.deflection_m.is_finite() {
                 self.tip_accuracy.add(e.deflection_m, truth);
                 if let Some(live) = &mut self.live_score {
-                    live.add(e.deflection_m, truth, t.force_n);
+                    live.add(e.deflection_m, e.sigma_m, truth, t.force_n);
                 }
             }
             self.tip_trace

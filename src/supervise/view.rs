@@ -314,6 +314,9 @@ fn band_text(a: &super::accuracy::TipAccuracyReport) -> String {
             );
         }
     }
+    if let Some(c) = &a.coverage_2sigma {
+        t += &format!("; 2σ coverage {:.1} %", c.pct);
+    }
     t
 }
 
