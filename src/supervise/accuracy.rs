@@ -20,10 +20,7 @@ pub const RECORD_CAP: usize = 1 << 22;
 pub struct LiveTipScore {
     causal: CausalBand,
     record: BandRecord,
-    /// Samples left out of the coverage at the start (3/f_c, as the band scores).
-    warmup: u64,
-    seen: u64,
-    /// (samples with |error| ≤ 2σ, samples scored).
+    /// (samples with |error| ≤ 2σ, samples scored), after the causal band's warm-up.
     coverage: (u64, u64),
     rate_hz: f64,
     cutoff_hz: f64,
@@ -60,8 +57,6 @@ impl LiveTipScore {
         Some(Self {
             causal: CausalBand::new(cutoff_hz, rate_hz).ok()?,
             record: BandRecord::new(RECORD_CAP),
-            warmup: crate::kalman::metrics::band_trim(rate_hz, cutoff_hz) as u64,
-            seen: 0,
             coverage: (0, 0),
             rate_hz,
             cutoff_hz,
@@ -75,8 +70,8 @@ impl LiveTipScore {
     pub fn add(&mut self, estimate_m: f64, sigma_m: f64, truth_m: f64, force_n: f64) {
         self.causal.add(estimate_m, truth_m);
         self.record.push(estimate_m, truth_m, force_n);
-        self.seen += 1;
-        if self.seen > self.warmup && sigma_m.is_finite() {
+        // The same warm-up as the band scores: the causal scorer counts it.
+        if self.causal.scored() > 0 && sigma_m.is_finite() {
             self.coverage.1 += 1;
             self.coverage.0 += u64::from((estimate_m - truth_m).abs() <= 2.0 * sigma_m);
         }
@@ -233,7 +228,7 @@ mod tests {
     fn coverage_counts_errors_inside_two_sigma_after_the_warm_up() {
         let cfg = Config::load(None).unwrap();
         let mut s = LiveTipScore::from_config(&cfg).unwrap();
-        let warm = s.warmup;
+        let warm = s.causal.warmup();
         let n = warm + 1000;
         for i in 0..n {
             let e = if i % 2 == 0 { 1e-3 } else { 3e-3 };
