@@ -51,8 +51,8 @@ const MAX_DOUBLINGS: usize = 90;
 /// The stationary σ of the deflection error d − d̂ of `filter` when the world is `truth`.
 ///
 /// # Errors
-/// [`KalmanError::DareDiverged`] if the dimensions disagree or the doubling does not settle
-/// (a pole of the truth or the filter on or outside the unit circle).
+/// [`KalmanError::Lyapunov`] if the sizes disagree or the doubling does not settle (a pole of
+/// the truth or the filter on or outside the unit circle).
 pub fn stationary_error_sigma(
     truth: Truth<'_>,
     filter: SteadyFilter<'_>,
@@ -65,7 +65,9 @@ pub fn stationary_error_sigma(
         || filter.gamma.len() != nf
         || filter.c.len() != nf
     {
-        return Err(KalmanError::DareDiverged);
+        return Err(KalmanError::Lyapunov {
+            what: "the truth's and the filter's matrix sizes disagree",
+        });
     }
     let m = nt + nf;
     let mut a_k = DMatrix::zeros(m, m);
@@ -84,7 +86,9 @@ pub fn stationary_error_sigma(
     let pi = lyapunov(a_k, pi)?;
     let var = (a.transpose() * &pi * &a)[(0, 0)] + filter.k * filter.k * sv2;
     if !var.is_finite() {
-        return Err(KalmanError::DareDiverged);
+        return Err(KalmanError::Lyapunov {
+            what: "the error variance is not finite",
+        });
     }
     Ok(var.max(0.0).sqrt())
 }
@@ -93,7 +97,7 @@ pub fn stationary_error_sigma(
 /// (Π ← Π + AΠAᵀ, A ← A², starting from A = M, Π = W: after j steps Π = Σ_{i<2ʲ} MⁱWMⁱᵀ).
 ///
 /// # Errors
-/// [`KalmanError::DareDiverged`] if it does not settle within 2⁹⁰ terms (a pole of M on or
+/// [`KalmanError::Lyapunov`] if it does not settle within 2⁹⁰ terms (a pole of M on or
 /// outside the unit circle) or overflows.
 pub fn lyapunov(m: DMatrix<f64>, w: DMatrix<f64>) -> Result<DMatrix<f64>, KalmanError> {
     let (mut a_k, mut pi) = (m, w);
@@ -104,14 +108,18 @@ pub fn lyapunov(m: DMatrix<f64>, w: DMatrix<f64>) -> Result<DMatrix<f64>, Kalman
         pi = (&pi + pi.transpose()) * 0.5;
         a_k = &a_k * &a_k;
         if !(step.is_finite() && total.is_finite()) {
-            return Err(KalmanError::DareDiverged);
+            return Err(KalmanError::Lyapunov {
+                what: "the doubling overflowed (a pole on or outside the unit circle)",
+            });
         }
         // Settled: the last doubling added a negligible share and A has died out.
         if step <= 1e-15 * total && a_k.amax() < 1e-6 {
             return Ok(pi);
         }
     }
-    Err(KalmanError::DareDiverged)
+    Err(KalmanError::Lyapunov {
+        what: "the doubling did not settle (a pole on or outside the unit circle)",
+    })
 }
 
 #[cfg(test)]
@@ -151,7 +159,8 @@ mod tests {
         };
         // A random walk is not stationary, but its error with a stable gain is; the joint
         // M has a pole at 1 (the truth) so the analysis must refuse it...
-        assert!(stationary_error_sigma(own, filter).is_err());
+        let err = stationary_error_sigma(own, filter).unwrap_err();
+        assert!(err.to_string().contains("did not settle"), "{err}");
         // ...and accept a walk with a tiny leak, whose error matches the Riccati σ.
         let leak = 1.0 - 1e-9;
         let f_leak = DMatrix::from_element(1, 1, leak);
@@ -197,6 +206,7 @@ mod tests {
             c: &v3,
             k: 0.0,
         };
-        assert!(stationary_error_sigma(truth, bad).is_err());
+        let err = stationary_error_sigma(truth, bad).unwrap_err();
+        assert!(err.to_string().contains("sizes disagree"), "{err}");
     }
 }

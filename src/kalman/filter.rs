@@ -68,6 +68,14 @@ pub enum KalmanError {
     /// The doubling iteration for the DARE did not converge.
     #[error("DARE doubling did not converge")]
     DareDiverged,
+    /// The Lyapunov equation of a covariance analysis (the DM-AKF's σ, a Newton step of a
+    /// DARE) did not settle: a pole of the truth or the filter on or outside the unit circle,
+    /// an overflow, or matrices whose sizes disagree.
+    #[error("covariance analysis: {what}")]
+    Lyapunov {
+        /// What did not hold.
+        what: &'static str,
+    },
     /// The DARE solution's balanced residual is above the acceptance bound.
     #[error("DARE residual {residual:e} exceeds 1e-9 (balanced coordinates)")]
     DareResidual {

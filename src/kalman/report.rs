@@ -43,9 +43,11 @@ pub struct ModelReport {
     /// SSKF deflection σ, m.
     pub sskf_sigma_m: Option<f64>,
     /// The DM-AKF of this configuration's `[tip]` tuning: its σ (covariance analysis) and
-    /// round 1's (its walk model's P⁺), and its memory (`None` when it cannot be designed,
-    /// e.g. for a model without a continuous form).
+    /// round 1's (its walk model's P⁺), and its memory (`None` when it cannot be designed:
+    /// then `dm_akf_refused` says why).
     pub dm_akf: Option<DmAkfReport>,
+    /// Why the DM-AKF of this configuration could not be designed.
+    pub dm_akf_refused: Option<String>,
     /// DARE residual, balanced coordinates.
     pub dare_residual_balanced: f64,
     /// DARE residual, raw coordinates.
@@ -105,7 +107,6 @@ impl ModelReport {
                 bandwidth_hz: config.force_bandwidth_hz,
             },
         )
-        .ok()
         .map(|f| DmAkfReport {
             sigma_m: f.step_sigma_m(),
             walk_model_sigma_m: f.walk_model_sigma_m(),
@@ -113,6 +114,10 @@ impl ModelReport {
             dare_residual: f.dare_residual(),
             force: (config.force_sigma_n, config.force_bandwidth_hz),
         });
+        let (dm_akf, dm_akf_refused) = match dm_akf {
+            Ok(d) => (Some(d), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
         Ok(Self {
             preset: config.preset.to_string(),
             rate_hz: config.rate_hz,
@@ -126,6 +131,7 @@ impl ModelReport {
             sskf_gain: sol.k.iter().copied().collect(),
             sskf_sigma_m: sigma,
             dm_akf,
+            dm_akf_refused,
             dare_residual_balanced: sol.residual_balanced,
             dare_residual_raw: sol.residual_raw,
             dare_residual_modal: sol.residual_modal,

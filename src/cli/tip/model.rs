@@ -196,6 +196,9 @@ fn print_report(out: &mut dyn Write, report: &ModelReport, args: &ModelArgs) -> 
             d.sigma_m, d.force.0, d.force.1, d.walk_model_sigma_m, d.memory_s, d.dare_residual
         )?;
     }
+    if let Some(why) = &report.dm_akf_refused {
+        writeln!(out, "DM-AKF: not designed for this model: {why}")?;
+    }
     let gain: Vec<String> = report
         .sskf_gain
         .iter()
