@@ -280,7 +280,10 @@ fn print_targets(out: &mut dyn Write, reports: &[MatrixReport]) -> anyhow::Resul
             .iter()
             .map(|v| {
                 let x = if v.seeds > 1 {
-                    format!("{:+.2} ± {:.2} %", v.stat.mean, v.stat.spread)
+                    format!(
+                        "{:+.2} ± {:.2} % (seeds {:+.2} … {:+.2})",
+                        v.stat.mean, v.stat.spread, v.stat.min, v.stat.max
+                    )
                 } else {
                     format!("{:+.2} %", v.stat.mean)
                 };
