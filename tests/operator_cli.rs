@@ -47,11 +47,14 @@ fn estimator_stderr(log: &[(&str, &str)]) -> String {
     let s = Scratch::new(&p);
     let cfg = s.write("cfg.toml", "");
     let e = estimator(&p, &cfg, log);
+    // Wait for its tip service, not just its node: the node is visible one call before the
+    // termination handler is installed, and a SIGTERM in that window would kill it (seen once
+    // under full-suite load); the service is opened after the handler is in place.
+    let probe = hubwatch::transport::create_node(&p.prefix, "probe").expect("probe node");
     let up = wait_until(Duration::from_secs(20), || {
-        hubwatch::transport::cleanup::alive_node_names(&p.prefix)
-            .is_ok_and(|n| n.iter().any(|n| n == "estimator"))
+        hubwatch::transport::service_exists(&probe, "hubwatch/tip")
     });
-    assert!(up, "the estimator's node never came up");
+    assert!(up, "the estimator's tip service never came up");
     e.signal(libc::SIGTERM);
     let (status, _, err) = e.finish(Duration::from_secs(20));
     assert!(status.is_some_and(|s| s.success()), "{err}");
