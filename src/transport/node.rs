@@ -1,9 +1,8 @@
 //! Node creation with prefix isolation, and the transport error type.
 
-use std::time::Duration;
-
 use iceoryx2::config::Config as IoxConfig;
 use iceoryx2::prelude::*;
+use iceoryx2_bb_posix::signal::SignalHandler;
 
 /// The iceoryx2 service flavour hubwatch uses everywhere: inter-process, shared memory.
 pub type Svc = ipc::Service;
@@ -135,6 +134,13 @@ pub fn create_node(prefix: &str, name: &str) -> Result<IoxNode, TransportError> 
     let node_name = NodeName::new(name).map_err(|_| TransportError::Name {
         name: name.to_string(),
     })?;
+    // Install iceoryx2's SIGINT/SIGTERM handler before the node exists: a supervisor that sees
+    // the node may signal at once, and before the handler a SIGTERM is fatal (no clean-up of
+    // the node's shared memory). The first check installs it; a request caught in between is
+    // latched here.
+    if SignalHandler::termination_requested() {
+        super::signal::note_termination();
+    }
     let node = NodeBuilder::new()
         .name(&node_name)
         .config(&cfg)
@@ -144,10 +150,6 @@ pub fn create_node(prefix: &str, name: &str) -> Result<IoxNode, TransportError> 
             prefix: prefix.to_string(),
             cause: format!("{e:?}"),
         })?;
-    // The signal handler is installed lazily by the first termination check; do it now.
-    // A termination request that arrives this early is seen again by the caller's loop
-    // through `stop_requested`.
-    super::signal::sleep(&node, Duration::ZERO);
     Ok(node)
 }
 
